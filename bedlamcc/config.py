@@ -1,0 +1,316 @@
+"""Dataset configuration: YAML presets loaded into validated pydantic models.
+
+Every sampling constant of the paper is a key here (see ``configs/*.yaml``). Units are in the
+key names or descriptions: metres for distances, degrees for angles, millimetres for the sensor
+and focal length, pixels for the resolution.
+
+``load_config(path, overrides)`` is the one entry point; errors come back as ``ConfigError``
+with one line per problem naming the key, the value, what is allowed, and a "did you mean"
+for misspelt keys.
+"""
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from bedlamcc.bodies.config import BodyConfig
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+SPINE_BONES = ("pelvis", "spine1", "spine2", "spine3", "neck", "head")
+
+
+class ConfigError(ValueError):
+    """A configuration problem, phrased for the user (key, value, what is allowed)."""
+
+
+class Strict(BaseModel):
+    """Base for config sections: unknown keys are errors, values are validated on assignment."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+def _ordered_range(value: tuple[float, float]) -> tuple[float, float]:
+    if value[0] > value[1]:
+        raise ValueError(f"range must be [low, high] with low <= high, got {list(value)}")
+    return value
+
+
+class DistanceConfig(Strict):
+    """Distance from camera to pelvis (the sphere radius, ~Tz), metres.
+
+    ``inverse_mixture`` (paper): with probability ``near_fraction`` draw 1/d uniform in
+    [1/near[1], 1/near[0]], else uniform in [1/far[1], 1/far[0]].
+    ``uniform`` (released Unreal script): d uniform in ``uniform``.
+    """
+
+    kind: Literal["inverse_mixture", "uniform"] = "inverse_mixture"
+    near_fraction: float = Field(0.8, ge=0.0, le=1.0)
+    near: tuple[float, float] = Field((0.3, 1.2), description="near band, metres")
+    far: tuple[float, float] = Field((1.2, 10.0), description="far band, metres")
+    uniform: tuple[float, float] = Field((6.0, 10.0), description="metres, kind=uniform only")
+
+    @field_validator("near", "far", "uniform")
+    @classmethod
+    def _positive_range(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if value[0] <= 0.05:
+            raise ValueError(f"distances must be > 0.05 m, got {list(value)}")
+        return _ordered_range(value)
+
+
+class AimNoiseConfig(Strict):
+    """Noise added to the look-at target, metres.
+
+    ``gaussian``: N(0, scale) per axis; ``uniform``: U(-scale, scale) per axis. With
+    ``per_distance`` the scale is divided by the distance (released script: N(0,1)·5/d m).
+    """
+
+    kind: Literal["gaussian", "uniform", "none"] = "gaussian"
+    scale: float = Field(0.05, ge=0.0, le=5.0)
+    per_distance: bool = False
+
+
+class TargetConfig(Strict):
+    """Which bone the camera looks at. ``random``: uniform over ``bones``; ``cycle``: by index."""
+
+    bones: list[str] = Field(default_factory=lambda: list(SPINE_BONES), min_length=1)
+    selection: Literal["random", "cycle"] = "random"
+    offset_z: float = Field(0.0, ge=-2.0, le=2.0, description="added to the target height, m")
+    noise: AimNoiseConfig = Field(default_factory=AimNoiseConfig)
+
+    @field_validator("bones")
+    @classmethod
+    def _known_bones(cls, bones: list[str]) -> list[str]:
+        unknown = [b for b in bones if b not in SPINE_BONES]
+        if unknown:
+            raise ValueError(f"unknown bone(s) {unknown}; allowed: {list(SPINE_BONES)}")
+        return bones
+
+
+class FocalConfig(Strict):
+    """Dolly zoom: f_d = mm_per_m × distance, then f = U(jitter) × f_d (millimetres)."""
+
+    mm_per_m: float = Field(15.0, gt=0.0, le=200.0)
+    jitter: tuple[float, float] = (0.7, 1.3)
+
+    @field_validator("jitter")
+    @classmethod
+    def _jitter(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if value[0] <= 0:
+            raise ValueError(f"jitter factors must be > 0, got {list(value)}")
+        return _ordered_range(value)
+
+
+class CameraConfig(Strict):
+    """Camera on a sphere around the pelvis; angles in degrees, polar measured from +Z (up)."""
+
+    sensor_mm: float = Field(36.0, gt=0.0, le=100.0, description="square sensor side, mm")
+    distance: DistanceConfig = Field(default_factory=DistanceConfig)
+    azimuth_deg: tuple[float, float] = (0.0, 360.0)
+    polar_deg: tuple[float, float] = (18.0, 126.0)
+    min_height: float = Field(0.05, ge=0.0, description="lowest camera height above ground, m")
+    min_clearance: float = Field(0.05, ge=0.0, description="closest camera to the skin, m")
+    target: TargetConfig = Field(default_factory=TargetConfig)
+    focal: FocalConfig = Field(default_factory=FocalConfig)
+
+    @field_validator("azimuth_deg")
+    @classmethod
+    def _azimuth(cls, value: tuple[float, float]) -> tuple[float, float]:
+        return _ordered_range(value)
+
+    @field_validator("polar_deg")
+    @classmethod
+    def _polar(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if not (0.0 <= value[0] and value[1] <= 180.0):
+            raise ValueError(f"polar angles must lie in [0, 180] degrees, got {list(value)}")
+        return _ordered_range(value)
+
+
+class SunConfig(Strict):
+    """Sun lamp. yaw about +Z and pitch of the light's travel direction (negative = downward),
+    degrees; strength in Blender's sun units (W/m²); colour channels drawn independently."""
+
+    yaw_deg: tuple[float, float] = (0.0, 360.0)
+    pitch_deg: tuple[float, float] = (-80.0, -20.0)
+    strength: tuple[float, float] = (1.0, 5.0)
+    color: tuple[float, float] = (0.8, 1.0)
+
+    @field_validator("yaw_deg", "pitch_deg", "strength", "color")
+    @classmethod
+    def _ranges(cls, value: tuple[float, float]) -> tuple[float, float]:
+        return _ordered_range(value)
+
+
+class LightingConfig(Strict):
+    """Sky HDRI (which file, rotation about +Z in degrees, strength) and a sun."""
+
+    hdri_dir: Path | None = Field(None, description="folder of .hdr/.exr; None = the 8 CC0 "
+                                  "studio-light HDRIs shipped inside the bpy wheel")
+    hdri_strength: tuple[float, float] = (0.6, 1.4)
+    hdri_rotation_deg: tuple[float, float] = (0.0, 360.0)
+    sun: SunConfig = Field(default_factory=SunConfig)
+
+    @field_validator("hdri_strength", "hdri_rotation_deg")
+    @classmethod
+    def _ranges(cls, value: tuple[float, float]) -> tuple[float, float]:
+        return _ordered_range(value)
+
+
+class AppearanceConfig(Strict):
+    """Skin and clothing. Probabilities in [0, 1]; texture_dir holds users' body textures."""
+
+    clothing_probability: float = Field(0.9, ge=0.0, le=1.0)
+    shorts_probability: float = Field(0.3, ge=0.0, le=1.0)
+    pattern_probability: float = Field(0.4, ge=0.0, le=1.0)
+    texture_dir: Path | None = None
+
+
+class RenderConfig(Strict):
+    """Cycles settings. resolution is [width, height] in pixels."""
+
+    resolution: tuple[int, int] = (256, 256)
+    samples: int = Field(32, ge=1, le=4096, description="Cycles samples per pixel")
+    denoise: bool = False
+    device: Literal["auto", "cpu", "gpu"] = "auto"
+    threads: int = Field(0, ge=0, le=256, description="Cycles threads per worker; 0 = all")
+    restart_every: int = Field(200, ge=1, description="samples per render process lifetime")
+    max_bounces: int = Field(4, ge=0, le=64)
+
+    @field_validator("resolution")
+    @classmethod
+    def _resolution(cls, value: tuple[int, int]) -> tuple[int, int]:
+        if min(value) < 16 or max(value) > 8192:
+            raise ValueError(f"resolution must be [width, height] within 16..8192, got {list(value)}")
+        return value
+
+
+class SplitConfig(Strict):
+    """Fractions of samples per split, drawn per sample from its seeded generator."""
+
+    train: float = Field(0.8, ge=0.0, le=1.0)
+    val: float = Field(0.1, ge=0.0, le=1.0)
+    test: float = Field(0.1, ge=0.0, le=1.0)
+    holdout_hdris: list[str] = Field(default_factory=list,
+                                     description="HDRI file stems used only by the test split")
+
+    @model_validator(mode="after")
+    def _sums_to_one(self) -> "SplitConfig":
+        total = self.train + self.val + self.test
+        if abs(total - 1.0) > 1e-6:
+            raise ValueError(f"train + val + test must be 1, got {total:g}")
+        return self
+
+
+class DatasetConfig(Strict):
+    """A whole dataset: what to sample, how to render it, how to shard it."""
+
+    name: str = "bedlamcc"
+    seed: int = Field(0, ge=0, le=2**63 - 1)
+    num_samples: int = Field(1000, ge=1)
+    shard_size: int = Field(100, ge=1, le=100_000, description="samples per tar shard")
+    splits: SplitConfig = Field(default_factory=SplitConfig)
+    camera: CameraConfig = Field(default_factory=CameraConfig)
+    lighting: LightingConfig = Field(default_factory=LightingConfig)
+    appearance: AppearanceConfig = Field(default_factory=AppearanceConfig)
+    render: RenderConfig = Field(default_factory=RenderConfig)
+    body: BodyConfig = Field(default_factory=BodyConfig)
+
+
+def preset_path(name_or_path: str | Path) -> Path:
+    """A preset name (``paper``, ``quickstart``, ...) or a path to a YAML file."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml"):
+        if not path.is_file():
+            raise ConfigError(f"config file not found: {path}")
+        return path
+    candidate = CONFIG_DIR / f"{name_or_path}.yaml"
+    if not candidate.is_file():
+        names = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
+        raise ConfigError(f"unknown preset {str(name_or_path)!r}; presets: {names}")
+    return candidate
+
+
+def read_yaml(path: Path) -> dict[str, Any]:
+    """Safe-load a YAML mapping; anything but a mapping at the top is an error."""
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path}: not valid YAML: {error}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping of keys, got {type(data).__name__}")
+    return data
+
+
+def apply_override(data: dict[str, Any], assignment: str) -> None:
+    """Apply ``a.b.c=value`` in place; the value is parsed as YAML (numbers, lists, null)."""
+    if "=" not in assignment:
+        raise ConfigError(f"override {assignment!r} must look like key.path=value")
+    key, raw = assignment.split("=", 1)
+    parts = key.strip().split(".")
+    node = data
+    for part in parts[:-1]:
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ConfigError(f"override {key!r}: {part!r} is a value, not a section")
+        node = child
+    node[parts[-1]] = yaml.safe_load(raw)
+
+
+def load_config(name_or_path: str | Path, overrides: list[str] | None = None) -> DatasetConfig:
+    """Load a preset or YAML file, apply ``--set`` overrides, validate. Raises ConfigError."""
+    path = preset_path(name_or_path)
+    data = read_yaml(path)
+    for assignment in overrides or []:
+        apply_override(data, assignment)
+    return validate_config(data, source=str(path))
+
+
+def validate_config(data: dict[str, Any], source: str = "config") -> DatasetConfig:
+    """Validate a plain mapping into a DatasetConfig, with user-facing errors."""
+    try:
+        return DatasetConfig.model_validate(data)
+    except ValidationError as error:
+        lines = [describe_error(DatasetConfig, item) for item in error.errors()]
+        raise ConfigError(f"{source}: {len(lines)} problem(s)\n  " + "\n  ".join(lines)) from None
+
+
+def describe_error(model: type[BaseModel], item: dict[str, Any]) -> str:
+    """One line for one pydantic error: key, value, what is allowed, did-you-mean."""
+    key = ".".join(str(p) for p in item["loc"])
+    if item["type"] == "extra_forbidden":
+        allowed = _fields_at(model, item["loc"][:-1])
+        close = difflib.get_close_matches(str(item["loc"][-1]), allowed, n=1)
+        hint = f" (did you mean {'.'.join([*map(str, item['loc'][:-1]), close[0]])!r}?)" if close else ""
+        return f"{key}: unknown key{hint}; allowed here: {allowed}"
+    message = item["msg"].removeprefix("Value error, ")
+    return f"{key}: {message} (got {item.get('input')!r})"
+
+
+def _fields_at(model: type[BaseModel], loc: tuple) -> list[str]:
+    """Field names of the sub-model found by walking ``loc`` from ``model``."""
+    for part in loc:
+        field = model.model_fields.get(str(part))
+        annotation = getattr(field, "annotation", None)
+        if not (isinstance(annotation, type) and issubclass(annotation, BaseModel)):
+            return []
+        model = annotation
+    return sorted(model.model_fields)
+
+
+def config_diff(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two nested mappings (for resume checks)."""
+    keys = sorted(set(a) | set(b))
+    diffs: list[str] = []
+    for key in keys:
+        left, right = a.get(key), b.get(key)
+        name = f"{prefix}{key}"
+        if isinstance(left, dict) and isinstance(right, dict):
+            diffs += config_diff(left, right, prefix=f"{name}.")
+        elif left != right:
+            diffs.append(f"{name}: {left!r} -> {right!r}")
+    return diffs

@@ -1,0 +1,167 @@
+"""The label schema: everything one sample carries, versioned.
+
+A sample is stored as ``{key}.json`` (every scalar and small list: camera, Tz, sampled values)
+and ``{key}.npz`` (the arrays: mesh vertices and joints). ``SampleLabels.to_files`` and
+``SampleLabels.from_files`` are exact inverses.
+
+Conventions (README "Conventions"; docs/CONTRACTS.md):
+- world: Blender's, Z up, metres, ground z = 0;
+- camera: OpenCV, ``X_cam = R @ X_world + t``; ``K`` in pixels, pixel centres on integers;
+- ``T`` = pelvis in camera coordinates (m); ``tz = T[2]``: the pelvis depth label. It differs
+  from ``camera.distance`` (the sphere radius) once the camera aims at another bone.
+"""
+from __future__ import annotations
+
+import io
+import json
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+
+SCHEMA_VERSION = "1.0"
+ARRAY_FIELDS = ("vertices_world", "joints_world", "joints_cam", "joints_2d")
+
+
+class LabelError(ValueError):
+    """A label file that does not match the schema (names the field and the problem)."""
+
+
+@dataclass
+class CameraLabels:
+    """The camera of one sample.
+
+    K: 3x3 intrinsics (px). R, t: world-to-camera rotation and translation (m), OpenCV.
+    location: camera centre in world (m). f_px, f_mm: focal length (f_px = f_mm / sensor_mm ×
+    max(W, H)). sensor_mm: square sensor side. distance: sphere radius, camera to pelvis (m).
+    azimuth_deg, polar_deg: camera on the sphere (polar from +Z). target_bone, target_world:
+    the aimed bone and the aim point before noise (m); aim_noise: noise added (m).
+    focal_jitter: f / f_dolly. azimuth_retries: 137.5° turns taken to clear the body.
+    """
+
+    K: list[list[float]]
+    R: list[list[float]]
+    t: list[float]
+    location: list[float]
+    f_px: float
+    f_mm: float
+    sensor_mm: float
+    distance: float
+    azimuth_deg: float
+    polar_deg: float
+    target_bone: str
+    target_world: list[float]
+    aim_noise: list[float]
+    focal_jitter: float
+    azimuth_retries: int = 0
+
+
+@dataclass
+class SampleLabels:
+    """One sample's labels. Arrays (float32): vertices_world (V,3) m, joints_world (22,3) m,
+    joints_cam (22,3) m, joints_2d (22,2) px, joints in bedlamcc.bodies.JOINT_NAMES order.
+    bbox: person-mask box [x0, y0, x1, y1] in pixels (inclusive-exclusive), or None if the
+    person is not visible. body / lighting / appearance / render: every sampled value."""
+
+    key: str
+    index: int
+    split: str
+    dataset_seed: int
+    image_size: list[int]
+    camera: CameraLabels
+    T: list[float]
+    tz: float
+    bbox: list[int] | None
+    body: dict
+    lighting: dict
+    appearance: dict
+    render: dict
+    vertices_world: np.ndarray = field(repr=False)
+    joints_world: np.ndarray = field(repr=False)
+    joints_cam: np.ndarray = field(repr=False)
+    joints_2d: np.ndarray = field(repr=False)
+    schema_version: str = SCHEMA_VERSION
+
+    def to_json_dict(self) -> dict:
+        """The JSON part: everything except the arrays."""
+        data = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ARRAY_FIELDS}
+        data["camera"] = asdict(self.camera)
+        return data
+
+    def to_files(self) -> tuple[bytes, bytes]:
+        """(json bytes, npz bytes) for the shard writer."""
+        text = json.dumps(self.to_json_dict(), sort_keys=True, allow_nan=False)
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **{name: np.asarray(getattr(self, name), np.float32)
+                                       for name in ARRAY_FIELDS})
+        return text.encode(), buffer.getvalue()
+
+    @classmethod
+    def from_files(cls, json_bytes: bytes, npz_bytes: bytes) -> "SampleLabels":
+        """Parse and validate; raises LabelError naming the problem. Never unpickles."""
+        try:
+            data = json.loads(json_bytes)
+        except (UnicodeDecodeError, json.JSONDecodeError) as error:
+            raise LabelError(f"labels are not valid JSON: {error}") from None
+        try:
+            with np.load(io.BytesIO(npz_bytes), allow_pickle=False) as npz:
+                arrays = {name: npz[name] for name in npz.files}
+        except Exception as error:  # zipfile/ValueError/KeyError: any unreadable npz
+            raise LabelError(f"arrays (.npz) unreadable: {error}") from None
+        return cls.from_parts(data, arrays)
+
+    @classmethod
+    def from_parts(cls, data: dict, arrays: dict[str, np.ndarray]) -> "SampleLabels":
+        """Build from the decoded JSON mapping and arrays, checking the schema."""
+        if not isinstance(data, dict):
+            raise LabelError("labels JSON must be an object")
+        version = data.get("schema_version")
+        if version != SCHEMA_VERSION:
+            raise LabelError(f"schema_version {version!r} is not supported (expected {SCHEMA_VERSION!r})")
+        missing = [name for name in ARRAY_FIELDS if name not in arrays]
+        if missing:
+            raise LabelError(f"arrays missing from .npz: {missing}")
+        scalar_names = [f.name for f in fields(cls) if f.name not in ARRAY_FIELDS]
+        absent = [name for name in scalar_names if name not in data and name != "schema_version"]
+        if absent:
+            raise LabelError(f"labels JSON is missing field(s) {absent}")
+        try:
+            camera = CameraLabels(**data["camera"])
+        except TypeError as error:
+            raise LabelError(f"camera labels: {error}") from None
+        values = {name: data[name] for name in scalar_names if name != "camera"}
+        labels = cls(camera=camera, **values, **{n: arrays[n] for n in ARRAY_FIELDS})
+        labels.check()
+        return labels
+
+    def check(self) -> None:
+        """Shape and value checks that catch malformed labels (raises LabelError)."""
+        expect = {"vertices_world": (None, 3), "joints_world": (22, 3),
+                  "joints_cam": (22, 3), "joints_2d": (22, 2)}
+        for name, shape in expect.items():
+            array = np.asarray(getattr(self, name))
+            if array.ndim != 2 or array.shape[1] != shape[1] or shape[0] not in (None, array.shape[0]):
+                raise LabelError(f"{name} has shape {array.shape}, expected {shape}")
+            if not np.all(np.isfinite(array)):
+                raise LabelError(f"{name} has non-finite values")
+        if np.asarray(self.camera.K).shape != (3, 3) or np.asarray(self.camera.R).shape != (3, 3):
+            raise LabelError("camera.K and camera.R must be 3x3")
+        if not (np.isfinite(self.tz) and self.tz > 0):
+            raise LabelError(f"tz must be a positive depth in metres, got {self.tz!r}")
+        if self.split not in ("train", "val", "test"):
+            raise LabelError(f"split {self.split!r} is not one of train/val/test")
+
+    @property
+    def K(self) -> np.ndarray:
+        return np.asarray(self.camera.K, np.float64)
+
+    @property
+    def R(self) -> np.ndarray:
+        return np.asarray(self.camera.R, np.float64)
+
+    @property
+    def t(self) -> np.ndarray:
+        return np.asarray(self.camera.t, np.float64)
+
+    def vertices_cam(self) -> np.ndarray:
+        """Mesh vertices in camera coordinates (m)."""
+        return (np.asarray(self.vertices_world, np.float64) @ self.R.T + self.t).astype(np.float32)

@@ -1,0 +1,159 @@
+"""One sample's full description (``SampleSpec``) and the camera placed from it.
+
+``make_spec`` draws every random value of sample ``i`` from its seeded streams (pure numpy).
+``place_camera`` then turns the camera draws into a pose around the posed body: deterministic,
+so the spec plus the body mesh fix the camera exactly.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from bedlamcc.bodies import JOINT_NAMES, BodyMesh, BodySample
+from bedlamcc.config import DatasetConfig
+from bedlamcc.labels import CameraLabels
+from bedlamcc.sampling import (
+    aim_noise_vector,
+    intrinsics,
+    look_at,
+    max_polar_above_ground,
+    polar_from_unit,
+    rng_for,
+    sample_appearance,
+    sample_distance,
+    sample_focal_mm,
+    sample_lighting,
+    sample_split,
+    sample_target,
+    sphere_offset,
+)
+from bedlamcc.shards import sample_key
+
+GOLDEN_ANGLE_DEG = 137.50776405
+MAX_AZIMUTH_RETRIES = 16
+
+
+@dataclass
+class CameraDraw:
+    """The camera's random values: distance (m), azimuth (deg), a U(0,1) draw mapped onto the
+    ground-truncated polar range, target bone, unit aim noise, focal length (mm) and jitter."""
+
+    distance: float
+    is_near: bool
+    azimuth_deg: float
+    polar_unit: float
+    target_bone: str
+    noise_unit: list[float]
+    f_mm: float
+    focal_jitter: float
+
+
+@dataclass
+class SampleSpec:
+    """Everything random about sample ``index``: the renderer needs nothing else."""
+
+    index: int
+    key: str
+    dataset_seed: int
+    split: str
+    body: BodySample
+    camera: CameraDraw
+    lighting: dict
+    appearance: dict
+    render_seed: int
+
+
+def hdris_for_split(split: str, hdri_names: list[str], holdout: list[str]) -> list[str]:
+    """Test samples use the held-out HDRIs when any are named; others never see them."""
+    held = [name for name in hdri_names if name in holdout]
+    if split == "test" and held:
+        return held
+    return [name for name in hdri_names if name not in holdout]
+
+
+def draw_camera(cfg: DatasetConfig, seed: int, index: int) -> CameraDraw:
+    rng = rng_for(seed, index, "camera")
+    distance, is_near = sample_distance(rng, cfg.camera.distance)
+    azimuth = float(rng.uniform(*cfg.camera.azimuth_deg))
+    polar_unit = float(rng.random())
+    bone, noise_unit = sample_target(rng, cfg.camera.target, index)
+    f_mm, jitter = sample_focal_mm(rng, cfg.camera.focal, float(distance))
+    return CameraDraw(float(distance), bool(is_near), azimuth, polar_unit, bone,
+                      [float(v) for v in noise_unit], float(f_mm), float(jitter))
+
+
+def make_spec(cfg: DatasetConfig, index: int, body_model, hdri_names: list[str]) -> SampleSpec:
+    """Draw sample ``index`` of the dataset ``cfg`` (identical however the work is divided)."""
+    seed = cfg.seed
+    split = sample_split(rng_for(seed, index, "split"), cfg.splits)
+    hdris = hdris_for_split(split, hdri_names, cfg.splits.holdout_hdris)
+    return SampleSpec(
+        index=index,
+        key=sample_key(index),
+        dataset_seed=seed,
+        split=split,
+        body=body_model.sample_body(rng_for(seed, index, "body")),
+        camera=draw_camera(cfg, seed, index),
+        lighting=sample_lighting(rng_for(seed, index, "lighting"), cfg.lighting, hdris),
+        appearance=sample_appearance(rng_for(seed, index, "appearance"), cfg.appearance),
+        render_seed=int(rng_for(seed, index, "render").integers(2**31 - 1)),
+    )
+
+
+@dataclass
+class CameraPose:
+    """A placed camera: the labels' camera block plus T (pelvis in camera frame, m)."""
+
+    labels: CameraLabels
+    T: np.ndarray
+
+    @property
+    def tz(self) -> float:
+        return float(self.T[2])
+
+
+def camera_candidate(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, turn: int) -> CameraLabels:
+    """The camera for one azimuth turn (turn k adds k golden angles to the drawn azimuth)."""
+    cam = cfg.camera
+    joints = {name: mesh.joints[i].astype(float) for i, name in enumerate(JOINT_NAMES)}
+    pelvis = joints["pelvis"]
+    azimuth_deg = (draw.azimuth_deg + turn * GOLDEN_ANGLE_DEG) % 360.0
+    max_polar = max_polar_above_ground(pelvis[2], draw.distance, cam.min_height)
+    polar = polar_from_unit(draw.polar_unit, tuple(np.radians(cam.polar_deg)), max_polar)
+    location = pelvis + sphere_offset(draw.distance, np.radians(azimuth_deg), polar)
+    target = joints[draw.target_bone] + np.array([0.0, 0.0, cam.target.offset_z])
+    noise = aim_noise_vector(np.asarray(draw.noise_unit), cam.target.noise, draw.distance)
+    rotation = look_at(location, target + noise)
+    width, height = cfg.render.resolution
+    K = intrinsics(draw.f_mm, cam.sensor_mm, width, height)
+    return CameraLabels(
+        K=K.tolist(), R=rotation.tolist(), t=(-rotation @ location).tolist(),
+        location=location.tolist(), f_px=float(K[0, 0]), f_mm=draw.f_mm,
+        sensor_mm=cam.sensor_mm, distance=draw.distance, azimuth_deg=float(azimuth_deg),
+        polar_deg=float(np.degrees(polar)), target_bone=draw.target_bone,
+        target_world=target.tolist(), aim_noise=noise.tolist(),
+        focal_jitter=draw.focal_jitter, azimuth_retries=turn)
+
+
+def place_camera(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, clearance) -> CameraPose:
+    """Place the camera, turning its azimuth by golden angles until it clears the body.
+
+    ``clearance(point) -> metres`` is the signed distance from a point to the skin (negative
+    inside). Raises RuntimeError when no turn gives ``camera.min_clearance``.
+    """
+    for turn in range(MAX_AZIMUTH_RETRIES):
+        labels = camera_candidate(cfg, draw, mesh, turn)
+        if clearance(np.asarray(labels.location)) >= cfg.camera.min_clearance:
+            pelvis = mesh.joints[JOINT_NAMES.index("pelvis")].astype(float)
+            T = np.asarray(labels.R) @ pelvis + np.asarray(labels.t)
+            return CameraPose(labels, T)
+    raise RuntimeError(f"no camera position {draw.distance:.2f} m from the pelvis clears the "
+                       f"body by {cfg.camera.min_clearance} m after {MAX_AZIMUTH_RETRIES} turns")
+
+
+def spec_to_dict(spec: SampleSpec) -> dict:
+    """Plain-JSON view of the spec (for labels and debugging)."""
+    data = asdict(spec)
+    data["body"] = spec.body.to_dict()
+    return data

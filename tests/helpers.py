@@ -1,0 +1,42 @@
+"""Small synthetic samples for tests that do not need Blender."""
+from __future__ import annotations
+
+import numpy as np
+
+from bedlamcc.labels import CameraLabels, SampleLabels
+from bedlamcc.shards import encode_sample, sample_key
+
+
+def fake_labels(index: int, split: str = "train", num_vertices: int = 50, size=(32, 24)) -> SampleLabels:
+    rng = np.random.default_rng(index)
+    width, height = size
+    camera = CameraLabels(
+        K=[[40.0, 0.0, (width - 1) / 2], [0.0, 40.0, (height - 1) / 2], [0.0, 0.0, 1.0]],
+        R=np.eye(3).tolist(), t=[0.0, 0.0, 2.0], location=[0.0, 0.0, -2.0], f_px=40.0,
+        f_mm=45.0, sensor_mm=36.0, distance=2.0, azimuth_deg=10.0, polar_deg=90.0,
+        target_bone="pelvis", target_world=[0.0, 0.0, 1.0], aim_noise=[0.0, 0.0, 0.0],
+        focal_jitter=1.0)
+    return SampleLabels(
+        key=sample_key(index), index=index, split=split, dataset_seed=0, image_size=[width, height],
+        camera=camera, T=[0.0, 0.0, 2.0 + index * 0.01], tz=2.0 + index * 0.01, bbox=[1, 2, 10, 12],
+        body={"model": "fake", "shape": {"height": 0.5}}, lighting={"hdri": "city"},
+        appearance={"clothed": True}, render={"samples": 1},
+        vertices_world=rng.normal(size=(num_vertices, 3)).astype(np.float32),
+        joints_world=rng.normal(size=(22, 3)).astype(np.float32),
+        joints_cam=rng.normal(size=(22, 3)).astype(np.float32),
+        joints_2d=rng.normal(size=(22, 2)).astype(np.float32))
+
+
+def fake_images(index: int, size=(32, 24)):
+    rng = np.random.default_rng(1000 + index)
+    width, height = size
+    rgb = rng.integers(0, 256, (height, width, 3), dtype=np.uint8)
+    seg = np.zeros((height, width), np.uint8)
+    seg[2:12, 1:10] = 1 + index % 24
+    depth = np.where(seg > 0, 2.0 + rng.random((height, width)), 0.0).astype(np.float32)
+    return rgb, depth, seg
+
+
+def fake_sample_files(index: int, split: str = "train") -> dict[str, bytes]:
+    rgb, depth, seg = fake_images(index)
+    return encode_sample(rgb, depth, seg, fake_labels(index, split))

@@ -1,0 +1,124 @@
+"""Sampling distributions and camera geometry (pure numpy, no Blender)."""
+import numpy as np
+import pytest
+from scipy import stats
+
+from bedlamcc.bodies import JOINT_NAMES
+from bedlamcc.config import load_config
+from bedlamcc.sampling import look_at, rng_for, sample_distance, sample_focal_mm
+from bedlamcc.spec import camera_candidate, draw_camera, place_camera
+
+N = 100_000
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_config("paper")
+
+
+def test_near_fraction_and_inverse_uniform_bands(paper):
+    distance, is_near = sample_distance(np.random.default_rng(0), paper.camera.distance, N)
+    assert abs(is_near.mean() - 0.80) < 0.01
+    near, far = 1.0 / distance[is_near], 1.0 / distance[~is_near]
+    assert stats.kstest(near, stats.uniform(1 / 1.2, 1 / 0.3 - 1 / 1.2).cdf).pvalue > 0.01
+    assert stats.kstest(far, stats.uniform(1 / 10, 1 / 1.2 - 1 / 10).cdf).pvalue > 0.01
+    assert distance.min() >= 0.3 and distance.max() <= 10.0
+
+
+def test_uniform_distance_of_released_code():
+    cfg = load_config("released-code").camera.distance
+    distance, _ = sample_distance(np.random.default_rng(1), cfg, N)
+    assert stats.kstest(distance, stats.uniform(6, 4).cdf).pvalue > 0.01
+
+
+def test_focal_over_radius_in_dolly_band(paper):
+    rng = np.random.default_rng(2)
+    ratios = [sample_focal_mm(rng, paper.camera.focal, d)[0] / d for d in rng.uniform(0.3, 10, 2000)]
+    assert 10.5 <= min(ratios) and max(ratios) <= 19.5
+    assert max(ratios) - min(ratios) > 8.0  # the jitter really spans U(0.7, 1.3)
+
+
+class StandingBody:
+    """Joints of a 1.7 m person standing at the origin, spine along +Z."""
+
+    def __init__(self):
+        heights = {"pelvis": 0.95, "spine1": 1.05, "spine2": 1.15, "spine3": 1.3,
+                   "neck": 1.5, "head": 1.6}
+        self.joints = np.array([[0.0, 0.0, heights.get(name, 0.9)] for name in JOINT_NAMES], np.float32)
+        self.vertices = self.joints.copy()
+
+
+def far_from_body(point):
+    return 10.0
+
+
+def test_camera_angles_stay_in_range(paper):
+    body = StandingBody()
+    for index in range(500):
+        draw = draw_camera(paper, paper.seed, index)
+        labels = place_camera(paper, draw, body, far_from_body).labels
+        assert 0.0 <= labels.azimuth_deg < 360.0
+        assert 18.0 - 1e-9 <= labels.polar_deg <= 126.0 + 1e-9
+        assert labels.location[2] >= paper.camera.min_height - 1e-9
+
+
+def test_target_projects_to_principal_point_before_noise(paper):
+    cfg = load_config("paper", ["camera.target.noise.kind=none", "render.resolution=[200, 100]"])
+    body = StandingBody()
+    for index in range(50):
+        labels = camera_candidate(cfg, draw_camera(cfg, 0, index), body, 0)
+        target = np.asarray(labels.target_world)
+        x = np.asarray(labels.R) @ target + np.asarray(labels.t)
+        u, v = (np.asarray(labels.K) @ (x / x[2]))[:2]
+        assert (u, v) == pytest.approx((99.5, 49.5), abs=1e-6)
+
+
+def test_tz_label_is_pelvis_depth_not_radius(paper):
+    body = StandingBody()
+    pose = place_camera(paper, draw_camera(paper, 0, 7), body, far_from_body)
+    pelvis = body.joints[0]
+    assert pose.tz == pytest.approx((np.asarray(pose.labels.R) @ pelvis + pose.labels.t)[2])
+    assert np.linalg.norm(np.asarray(pose.labels.location) - pelvis) == pytest.approx(pose.labels.distance)
+
+
+def test_look_at_is_a_rotation_even_at_the_poles():
+    for eye in ([0, 0, 5.0], [0, 0, -5.0], [3.0, -2.0, 1.0]):
+        R = look_at(np.array(eye), np.zeros(3))
+        np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+        assert np.linalg.det(R) == pytest.approx(1.0)
+        np.testing.assert_allclose(R[2], -np.array(eye) / np.linalg.norm(eye), atol=1e-12)
+
+
+def test_image_rows_point_down_the_world():
+    R = look_at(np.array([0.0, -3.0, 1.0]), np.array([0.0, 0.0, 1.0]))
+    assert R[1] @ np.array([0.0, 0.0, 1.0]) < -0.99  # camera +y (rows) is world -Z
+
+
+def test_sample_is_identical_alone_or_in_a_batch(paper):
+    batch = [draw_camera(paper, 5, i) for i in range(20)]
+    assert draw_camera(paper, 5, 13) == batch[13]
+    assert draw_camera(paper, 6, 13) != batch[13]
+
+
+def test_streams_are_independent():
+    a = rng_for(0, 3, "camera").random(4)
+    b = rng_for(0, 3, "lighting").random(4)
+    assert not np.allclose(a, b)
+
+
+def test_camera_clear_of_the_body_turns_the_azimuth(paper):
+    body = StandingBody()
+    draw = draw_camera(paper, 0, 0)
+    first = camera_candidate(paper, draw, body, 0).location
+
+    def blocked_first(point):
+        return -1.0 if np.allclose(point, first) else 1.0
+
+    pose = place_camera(paper, draw, body, blocked_first)
+    assert pose.labels.azimuth_retries == 1
+
+
+def test_cycle_targets_follow_index():
+    cfg = load_config("released-code")
+    bones = [draw_camera(cfg, 0, i).target_bone for i in range(6)]
+    assert bones == ["pelvis", "spine1", "spine2", "spine3", "neck", "head"]
