@@ -113,6 +113,8 @@ class CameraConfig(Strict):
     polar_deg: tuple[float, float] = (18.0, 126.0)
     min_height: float = Field(0.05, ge=0.0, description="lowest camera height above ground, m")
     min_clearance: float = Field(0.05, ge=0.0, description="closest camera to the skin, m")
+    min_pelvis_depth: float = Field(0.1, gt=0.0, description="least pelvis depth Tz, m (the aim "
+                                    "moves down the spine until it holds)")
     target: TargetConfig = Field(default_factory=TargetConfig)
     focal: FocalConfig = Field(default_factory=FocalConfig)
 

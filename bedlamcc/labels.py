@@ -35,6 +35,8 @@ class CameraLabels:
     max(W, H)). sensor_mm: square sensor side. distance: sphere radius, camera to pelvis (m).
     azimuth_deg, polar_deg: camera on the sphere (polar from +Z). target_bone, target_world:
     the aimed bone and the aim point before noise (m); aim_noise: noise added (m).
+    target_bone_drawn: the bone drawn; target_bone differs when the aim had to move down the
+    spine to keep the pelvis in front of the camera.
     focal_jitter: f / f_dolly. azimuth_retries: 137.5° turns taken to clear the body.
     """
 
@@ -49,6 +51,7 @@ class CameraLabels:
     azimuth_deg: float
     polar_deg: float
     target_bone: str
+    target_bone_drawn: str
     target_world: list[float]
     aim_noise: list[float]
     focal_jitter: float

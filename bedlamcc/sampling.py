@@ -161,7 +161,7 @@ def sample_appearance(rng: np.random.Generator, cfg: AppearanceConfig) -> dict:
         "shoe_color": _garment_color(rng, dark=True),
         "top_pattern": _pattern(rng, cfg.pattern_probability),
         "bottom_pattern": _pattern(rng, cfg.pattern_probability),
-        "pattern_scale": float(rng.uniform(20.0, 80.0)),
+        "pattern_scale": float(rng.uniform(4.0, 16.0)),
         "roughness": float(rng.uniform(0.4, 0.9)),
     }
 

@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from bedlamcc.bodies import JOINT_NAMES, BodyMesh, BodySample
+from bedlamcc.bodies import JOINT_NAMES, SPINE_CHAIN, BodyMesh, BodySample
 from bedlamcc.config import DatasetConfig
 from bedlamcc.labels import CameraLabels
 from bedlamcc.sampling import (
@@ -113,8 +113,11 @@ class CameraPose:
         return float(self.T[2])
 
 
-def camera_candidate(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, turn: int) -> CameraLabels:
-    """The camera for one azimuth turn (turn k adds k golden angles to the drawn azimuth)."""
+def camera_candidate(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, turn: int,
+                     bone: str | None = None) -> CameraLabels:
+    """The camera for one azimuth turn (turn k adds k golden angles to the drawn azimuth),
+    aimed at ``bone`` (default: the drawn target bone)."""
+    bone = bone or draw.target_bone
     cam = cfg.camera
     joints = {name: mesh.joints[i].astype(float) for i, name in enumerate(JOINT_NAMES)}
     pelvis = joints["pelvis"]
@@ -122,7 +125,7 @@ def camera_candidate(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, turn:
     max_polar = max_polar_above_ground(pelvis[2], draw.distance, cam.min_height)
     polar = polar_from_unit(draw.polar_unit, tuple(np.radians(cam.polar_deg)), max_polar)
     location = pelvis + sphere_offset(draw.distance, np.radians(azimuth_deg), polar)
-    target = joints[draw.target_bone] + np.array([0.0, 0.0, cam.target.offset_z])
+    target = joints[bone] + np.array([0.0, 0.0, cam.target.offset_z])
     noise = aim_noise_vector(np.asarray(draw.noise_unit), cam.target.noise, draw.distance)
     rotation = look_at(location, target + noise)
     width, height = cfg.render.resolution
@@ -131,22 +134,33 @@ def camera_candidate(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, turn:
         K=K.tolist(), R=rotation.tolist(), t=(-rotation @ location).tolist(),
         location=location.tolist(), f_px=float(K[0, 0]), f_mm=draw.f_mm,
         sensor_mm=cam.sensor_mm, distance=draw.distance, azimuth_deg=float(azimuth_deg),
-        polar_deg=float(np.degrees(polar)), target_bone=draw.target_bone,
+        polar_deg=float(np.degrees(polar)), target_bone=bone, target_bone_drawn=draw.target_bone,
         target_world=target.tolist(), aim_noise=noise.tolist(),
         focal_jitter=draw.focal_jitter, azimuth_retries=turn)
 
 
+def bones_towards_pelvis(bone: str) -> list[str]:
+    """``bone`` then each spine-chain bone below it, down to the pelvis."""
+    return list(reversed(SPINE_CHAIN[: SPINE_CHAIN.index(bone) + 1]))
+
+
 def place_camera(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, clearance) -> CameraPose:
-    """Place the camera, turning its azimuth by golden angles until it clears the body.
+    """Place the camera: turn its azimuth by golden angles until it clears the body, and aim at
+    the next bone down the spine when the drawn one would put the pelvis less than
+    ``camera.min_pelvis_depth`` in front of the camera (at 0.3 m, looking at the head can
+    leave the pelvis behind the camera; the aim falls back towards the pelvis, which always works).
 
     ``clearance(point) -> metres`` is the signed distance from a point to the skin (negative
     inside). Raises RuntimeError when no turn gives ``camera.min_clearance``.
     """
+    pelvis = mesh.joints[JOINT_NAMES.index("pelvis")].astype(float)
     for turn in range(MAX_AZIMUTH_RETRIES):
-        labels = camera_candidate(cfg, draw, mesh, turn)
-        if clearance(np.asarray(labels.location)) >= cfg.camera.min_clearance:
-            pelvis = mesh.joints[JOINT_NAMES.index("pelvis")].astype(float)
+        for bone in bones_towards_pelvis(draw.target_bone):
+            labels = camera_candidate(cfg, draw, mesh, turn, bone)
             T = np.asarray(labels.R) @ pelvis + np.asarray(labels.t)
+            if T[2] >= cfg.camera.min_pelvis_depth:
+                break
+        if clearance(np.asarray(labels.location)) >= cfg.camera.min_clearance:
             return CameraPose(labels, T)
     raise RuntimeError(f"no camera position {draw.distance:.2f} m from the pelvis clears the "
                        f"body by {cfg.camera.min_clearance} m after {MAX_AZIMUTH_RETRIES} turns")

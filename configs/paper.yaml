@@ -16,6 +16,7 @@ camera:
   polar_deg: [18.0, 126.0]        # U(0.1π, 0.7π) from the up axis
   min_height: 0.05
   min_clearance: 0.05
+  min_pelvis_depth: 0.1          # aim moves down the spine until the pelvis is this far in front
   target:
     bones: [pelvis, spine1, spine2, spine3, neck, head]   # SMPL-X joints 0,3,6,9,12,15
     selection: random

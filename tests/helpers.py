@@ -14,7 +14,7 @@ def fake_labels(index: int, split: str = "train", num_vertices: int = 50, size=(
         K=[[40.0, 0.0, (width - 1) / 2], [0.0, 40.0, (height - 1) / 2], [0.0, 0.0, 1.0]],
         R=np.eye(3).tolist(), t=[0.0, 0.0, 2.0], location=[0.0, 0.0, -2.0], f_px=40.0,
         f_mm=45.0, sensor_mm=36.0, distance=2.0, azimuth_deg=10.0, polar_deg=90.0,
-        target_bone="pelvis", target_world=[0.0, 0.0, 1.0], aim_noise=[0.0, 0.0, 0.0],
+        target_bone="pelvis", target_bone_drawn="pelvis", target_world=[0.0, 0.0, 1.0], aim_noise=[0.0, 0.0, 0.0],
         focal_jitter=1.0)
     return SampleLabels(
         key=sample_key(index), index=index, split=split, dataset_seed=0, image_size=[width, height],

@@ -122,3 +122,13 @@ def test_cycle_targets_follow_index():
     cfg = load_config("released-code")
     bones = [draw_camera(cfg, 0, i).target_bone for i in range(6)]
     assert bones == ["pelvis", "spine1", "spine2", "spine3", "neck", "head"]
+
+
+def test_pelvis_stays_in_front_when_aiming_at_the_head_up_close():
+    cfg = load_config("paper", ["camera.distance.kind=uniform", "camera.distance.uniform=[0.3, 0.35]",
+                                "camera.target.bones=[head]"])
+    body = StandingBody()
+    poses = [place_camera(cfg, draw_camera(cfg, 0, i), body, far_from_body) for i in range(200)]
+    assert min(p.tz for p in poses) >= cfg.camera.min_pelvis_depth
+    moved = [p.labels.target_bone for p in poses if p.labels.target_bone != "head"]
+    assert 0 < len(moved) < len(poses)  # the fallback is used, and only where needed

@@ -1,0 +1,37 @@
+"""Asset lookup: sky HDRIs (built-in or a user's folder). No Blender import needed.
+
+The built-in backdrop set is the 8 CC0 studio-light world HDRIs inside the bpy wheel
+(``bpy/<version>/datafiles/studiolights/world/*.exr``); ``lighting.hdri_dir`` replaces them
+with every ``.hdr``/``.exr`` file of a folder. Names are file stems, sorted, so sample draws
+are stable across machines.
+"""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+HDRI_SUFFIXES = (".hdr", ".exr")
+
+
+def builtin_hdri_dir() -> Path:
+    """The bpy wheel's studio-light world folder; raises when bpy is not installed."""
+    spec = importlib.util.find_spec("bpy")
+    if spec is None or not spec.submodule_search_locations:
+        raise FileNotFoundError("bpy is not installed (pip install '.[render]'); it also "
+                                "provides the built-in HDRIs. Or set lighting.hdri_dir.")
+    root = Path(next(iter(spec.submodule_search_locations)))
+    found = sorted(root.glob("*/datafiles/studiolights/world"))
+    if not found:
+        raise FileNotFoundError(f"no datafiles/studiolights/world folder inside {root}")
+    return found[-1]
+
+
+def list_hdris(hdri_dir: Path | None) -> dict[str, Path]:
+    """HDRI name -> file. ``None`` means the built-in set."""
+    folder = builtin_hdri_dir() if hdri_dir is None else Path(hdri_dir)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"lighting.hdri_dir {folder} is not a folder")
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in HDRI_SUFFIXES)
+    if not files:
+        raise FileNotFoundError(f"lighting.hdri_dir {folder} holds no .hdr or .exr files")
+    return {p.stem: p for p in files}

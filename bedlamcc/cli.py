@@ -1,0 +1,142 @@
+"""``bedlamcc`` command line: generate, verify, stats, preview, merge, scene.
+
+Every command reports bad input as one clear line (exit code 2) instead of a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from bedlamcc.config import ConfigError, load_config
+from bedlamcc.labels import LabelError
+from bedlamcc.shards import ShardError
+
+
+def _config_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", required=True, help="preset name (paper, paper-supplement, "
+                        "released-code, quickstart) or a YAML file")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a config key, e.g. camera.distance.near_fraction=0.9")
+
+
+def cmd_generate(args) -> int:
+    from bedlamcc.generate import generate, parse_shard_range, slice_of
+    from bedlamcc.shards import plan_shards
+
+    overrides = list(args.overrides)
+    if args.num_samples is not None:
+        overrides.append(f"num_samples={args.num_samples}")
+    cfg = load_config(args.config, overrides)
+    shard_range = parse_shard_range(args.shard_range)
+    if args.slice:
+        index, count = (int(v) for v in args.slice.split("/"))
+        shard_range = slice_of(index, count, len(plan_shards(cfg.num_samples, cfg.shard_size)))
+    if args.executor == "ray":
+        from bedlamcc.ray_executor import generate_with_ray
+        summary = generate_with_ray(cfg, Path(args.out), address=args.address, shard_range=shard_range)
+    else:
+        summary = generate(cfg, Path(args.out), workers=args.workers, shard_range=shard_range,
+                           show_progress=not args.quiet)
+    print(summary.text())
+    return 0
+
+
+def cmd_verify(args) -> int:
+    from bedlamcc.verify import verify_dataset
+
+    report = verify_dataset(Path(args.dataset), mask_every=args.mask_every, min_iou=args.min_iou)
+    print(report.text())
+    return 0 if report.ok else 1
+
+
+def cmd_stats(args) -> int:
+    from bedlamcc.stats import dataset_stats
+
+    result = dataset_stats(Path(args.dataset), Path(args.out))
+    print(result.text())
+    return 0
+
+
+def cmd_preview(args) -> int:
+    from bedlamcc.preview import write_preview
+
+    path = write_preview(Path(args.dataset), Path(args.out), split=args.split, count=args.n)
+    print(f"wrote {path}")
+    return 0
+
+
+def cmd_merge(args) -> int:
+    from bedlamcc.merge import merge_datasets
+
+    manifest = merge_datasets(Path(args.out), [Path(p) for p in args.parts])
+    print(f"merged {manifest['num_samples']} samples in {len(manifest['shards'])} shards: "
+          f"{args.out}/manifest.json")
+    return 0
+
+
+def cmd_scene(args) -> int:
+    from bedlamcc.render.save_scene import save_base_scene
+
+    save_base_scene(load_config(args.config, args.overrides), Path(args.out))
+    print(f"wrote {args.out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="bedlamcc", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    gen = sub.add_parser("generate", help="render a dataset into shards (resumable)")
+    _config_args(gen)
+    gen.add_argument("--out", required=True, help="dataset folder")
+    gen.add_argument("--num-samples", type=int, help="shortcut for --set num_samples=N")
+    gen.add_argument("--workers", type=int, default=1, help="local render processes")
+    gen.add_argument("--shard-range", help="render shards START:STOP only (then `bedlamcc merge`)")
+    gen.add_argument("--slice", help="render slice INDEX/COUNT of the shards (e.g. $SLURM_ARRAY_TASK_ID/100)")
+    gen.add_argument("--executor", choices=("local", "ray"), default="local")
+    gen.add_argument("--address", default=None, help="Ray cluster address (executor ray)")
+    gen.add_argument("--quiet", action="store_true", help="no progress bar")
+    gen.set_defaults(func=cmd_generate)
+
+    ver = sub.add_parser("verify", help="check shards against the manifest and labels")
+    ver.add_argument("dataset")
+    ver.add_argument("--mask-every", type=int, default=10, help="check the mask of every N-th sample (0: none)")
+    ver.add_argument("--min-iou", type=float, default=0.95, help="mask vs projected mesh IoU threshold")
+    ver.set_defaults(func=cmd_verify)
+
+    sta = sub.add_parser("stats", help="distribution plots and KS agreement with the config")
+    sta.add_argument("dataset")
+    sta.add_argument("--out", required=True, help="folder for stats.json and PNG plots")
+    sta.set_defaults(func=cmd_stats)
+
+    pre = sub.add_parser("preview", help="contact sheet of samples with the mesh overlaid")
+    pre.add_argument("dataset")
+    pre.add_argument("--out", required=True, help="PNG file")
+    pre.add_argument("--split", default=None, choices=("train", "val", "test"))
+    pre.add_argument("--n", type=int, default=25, help="number of samples")
+    pre.set_defaults(func=cmd_preview)
+
+    mer = sub.add_parser("merge", help="aggregate sliced runs into one manifest")
+    mer.add_argument("out", help="dataset folder to complete")
+    mer.add_argument("parts", nargs="*", help="other output folders whose shards to move in")
+    mer.set_defaults(func=cmd_merge)
+
+    sce = sub.add_parser("scene", help="save the base Blender scene as a .blend")
+    _config_args(sce)
+    sce.add_argument("--out", required=True, help=".blend file")
+    sce.set_defaults(func=cmd_scene)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ConfigError, ShardError, LabelError, FileNotFoundError) as error:
+        print(f"bedlamcc {args.command}: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,199 @@
+"""``bedlamcc generate``: from a config to verified shards, resumable (no Blender import here).
+
+Kubric-style: the sample indices are cut into fixed shards; each render process owns whole
+shards and seeds every draw from (dataset seed, sample index), so the output is the same for
+any number of workers. A re-run keeps complete shards (tar + matching record) and redoes the
+rest. Aggregation into ``manifest.json`` is its own step, done here when the whole range is
+complete and by ``bedlamcc merge`` for sliced runs.
+"""
+from __future__ import annotations
+
+import io
+import multiprocessing
+import queue
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+from tqdm import tqdm
+
+from bedlamcc import __version__
+from bedlamcc.bodies import make_body_model
+from bedlamcc.config import ConfigError, DatasetConfig, config_diff
+from bedlamcc.shards import (
+    ShardPlan,
+    atomic_write_bytes,
+    complete_record,
+    plan_shards,
+    write_manifest,
+)
+from bedlamcc.topology import save_topology
+
+CONFIG_FILE = "dataset.yaml"
+
+
+@dataclass
+class GenerateSummary:
+    """What a generate run did; ``manifest`` is None for a partial slice."""
+
+    out_dir: Path
+    shards_total: int
+    shards_rendered: int
+    samples_rendered: int
+    wall_s: float
+    render_s: float
+    worker_s: float = 0.0
+    splits: dict = field(default_factory=dict)
+    manifest: Path | None = None
+
+    def text(self) -> str:
+        rate = self.samples_rendered / self.wall_s if self.wall_s > 0 else 0.0
+        lines = [f"rendered {self.samples_rendered} samples in {self.shards_rendered} shard(s) "
+                 f"({self.shards_total - self.shards_rendered} already complete) in "
+                 f"{self.wall_s:.1f} s ({rate:.2f} samples/s; Cycles {self.render_s:.1f} s)"]
+        if self.splits:
+            lines.append("samples per split: " + ", ".join(f"{k} {v}" for k, v in self.splits.items()))
+        lines.append(f"manifest: {self.manifest}" if self.manifest else
+                     "slice done; run `bedlamcc merge` once every slice is complete")
+        return "\n".join(lines)
+
+
+def config_record(cfg: DatasetConfig) -> dict:
+    """The config as stored with the dataset (plain JSON types)."""
+    return cfg.model_dump(mode="json")
+
+
+def prepare_output(cfg: DatasetConfig, out_dir: Path) -> None:
+    """Create ``out_dir`` or check that it was made from the same config (else ConfigError)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "shards").mkdir(exist_ok=True)
+    path = out_dir / CONFIG_FILE
+    wanted = config_record(cfg)
+    if path.is_file():
+        stored = yaml.safe_load(path.read_text())
+        differences = config_diff(stored, wanted)
+        if differences:
+            raise ConfigError(f"{out_dir} was generated from a different config; refusing to "
+                              f"resume. Differences (stored -> requested):\n  "
+                              + "\n  ".join(differences) + "\nUse a new --out folder.")
+        return
+    atomic_write_bytes(path, yaml.safe_dump(wanted, sort_keys=True).encode())
+
+
+def write_topology(cfg: DatasetConfig, out_dir: Path) -> None:
+    """Build the body model once here (warms its cache before workers start) and store the
+    dataset's topology."""
+    buffer = io.BytesIO()
+    save_topology(buffer, make_body_model(cfg.body))
+    atomic_write_bytes(out_dir / "topology.npz", buffer.getvalue())
+
+
+def select_shards(plans: list[ShardPlan], shard_range: tuple[int, int] | None) -> list[ShardPlan]:
+    """Shards [start, stop) of the plan (all when None)."""
+    if shard_range is None:
+        return plans
+    start, stop = shard_range
+    if not (0 <= start < stop <= len(plans)):
+        raise ConfigError(f"--shard-range {start}:{stop} is outside 0:{len(plans)} "
+                          f"(this config has {len(plans)} shards)")
+    return plans[start:stop]
+
+
+def remove_partials(out_dir: Path) -> None:
+    """Temporary files left by a killed run."""
+    for path in (out_dir / "shards").glob(".*.partial"):
+        path.unlink()
+
+
+def _run_shard(cfg_data: dict, out_dir: str, plan: ShardPlan) -> dict:
+    from bedlamcc.render.shard_job import render_shard  # bpy is imported in workers only
+    return render_shard(cfg_data, out_dir, plan, progress=_PROGRESS)
+
+
+_PROGRESS = None
+
+
+def _init_worker(progress_queue) -> None:
+    global _PROGRESS
+    _PROGRESS = progress_queue
+
+
+def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], workers: int,
+              show_progress: bool) -> list[dict]:
+    """Render ``pending`` shards on ``workers`` spawned processes, with a progress bar."""
+    context = multiprocessing.get_context("spawn")
+    progress_queue = context.Queue()
+    tasks_per_child = max(1, cfg.render.restart_every // cfg.shard_size)
+    total = sum(p.count for p in pending)
+    records: list[dict] = []
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker,
+                             initargs=(progress_queue,), max_tasks_per_child=tasks_per_child) as pool, \
+            tqdm(total=total, unit="sample", disable=not show_progress, smoothing=0.1) as bar:
+        futures = {pool.submit(_run_shard, config_record(cfg), str(out_dir), plan) for plan in pending}
+        while futures:
+            done, futures = wait(futures, timeout=0.5, return_when=FIRST_COMPLETED)
+            _drain(progress_queue, bar)
+            for future in done:
+                records.append(future.result())
+        _drain(progress_queue, bar)
+    return records
+
+
+def _drain(progress_queue, bar) -> None:
+    try:
+        while True:
+            bar.update(progress_queue.get_nowait())
+    except queue.Empty:
+        pass
+
+
+def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
+             shard_range: tuple[int, int] | None = None, show_progress: bool = True) -> GenerateSummary:
+    """Render every missing shard of ``cfg`` (or of a slice) into ``out_dir``."""
+    out_dir = Path(out_dir)
+    start = time.perf_counter()
+    prepare_output(cfg, out_dir)
+    remove_partials(out_dir)
+    write_topology(cfg, out_dir)
+    plans = plan_shards(cfg.num_samples, cfg.shard_size)
+    chosen = select_shards(plans, shard_range)
+    pending = [p for p in chosen if complete_record(out_dir / "shards" / f"{p.name}.tar") is None]
+    new_records = run_local(cfg, out_dir, pending, workers, show_progress) if pending else []
+    summary = GenerateSummary(out_dir, len(chosen), len(pending), sum(p.count for p in pending),
+                              time.perf_counter() - start,
+                              sum(r["timing"]["render_s"] for r in new_records),
+                              sum(r["timing"]["wall_s"] for r in new_records))
+    records = collect_records(out_dir, plans)
+    if len(records) == len(plans):
+        manifest = write_manifest(out_dir, config_record(cfg), records, __version__)
+        summary.splits, summary.manifest = manifest["splits"], out_dir / "manifest.json"
+    return summary
+
+
+def collect_records(out_dir: Path, plans: list[ShardPlan]) -> list[dict]:
+    """Completion records of every complete shard of the plan."""
+    records = [complete_record(out_dir / "shards" / f"{p.name}.tar") for p in plans]
+    return [r for r in records if r is not None]
+
+
+def parse_shard_range(text: str | None) -> tuple[int, int] | None:
+    """``START:STOP`` (stop exclusive) or ``INDEX/COUNT`` (slice INDEX of COUNT equal slices,
+    resolved later against the number of shards): returned as given for START:STOP."""
+    if text is None:
+        return None
+    try:
+        start, stop = (int(v) for v in text.split(":"))
+    except ValueError:
+        raise ConfigError(f"--shard-range {text!r} must be START:STOP, e.g. 0:10") from None
+    return start, stop
+
+
+def slice_of(index: int, count: int, num_shards: int) -> tuple[int, int]:
+    """Shard range of slice ``index`` of ``count`` near-equal slices (e.g. a SLURM array task)."""
+    if not (0 <= index < count):
+        raise ConfigError(f"--slice {index}/{count}: index must be in 0..{count - 1}")
+    bounds = np.linspace(0, num_shards, count + 1).round().astype(int)
+    return int(bounds[index]), int(bounds[index + 1])

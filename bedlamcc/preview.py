@@ -1,0 +1,59 @@
+"""``bedlamcc preview DIR --out grid.png``: a contact sheet of real samples.
+
+Each tile is the rendered RGB with the label mesh's projected outline (from the stored K, R, t)
+and the 2D skeleton drawn over it, and Tz and f printed on it, like the paper's 5 × 5 figure.
+A misaligned outline is a convention bug you can see.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from bedlamcc.bodies import JOINT_PARENTS  # noqa: E402
+from bedlamcc.shards import iter_samples, load_topology  # noqa: E402
+from bedlamcc.verify import projected_mask  # noqa: E402
+
+MIN_DEPTH_M = 0.05  # joints closer than this (or behind the camera) are not drawn
+
+
+def draw_tile(ax, sample: dict, faces: np.ndarray) -> None:
+    labels = sample["labels"]
+    ax.imshow(sample["rgb"])
+    ax.contour(projected_mask(labels, faces), levels=[0.5], colors="#00ff66", linewidths=0.8)
+    joints, in_front = labels.joints_2d, labels.joints_cam[:, 2] > MIN_DEPTH_M
+    for child, parent in enumerate(JOINT_PARENTS):
+        if parent >= 0 and in_front[child] and in_front[parent]:
+            ax.plot(*joints[[parent, child]].T, color="#ffcc00", linewidth=0.8)
+    ax.set_xlim(0, labels.image_size[0] - 1)
+    ax.set_ylim(labels.image_size[1] - 1, 0)
+    ax.text(2, 2, f"Tz {labels.tz:.2f} m\nf {labels.camera.f_mm:.1f} mm", color="white", fontsize=7,
+            va="top", bbox={"facecolor": "black", "alpha": 0.5, "pad": 1, "linewidth": 0})
+    ax.axis("off")
+
+
+def write_preview(dataset_dir: Path, out: Path, split: str | None = None, count: int = 25) -> Path:
+    """Draw the first ``count`` samples (of ``split``) into a square-ish grid PNG."""
+    samples = list(itertools.islice(iter_samples(dataset_dir, split), count))
+    if not samples:
+        raise FileNotFoundError(f"{dataset_dir} has no samples{f' in split {split}' if split else ''}")
+    faces = load_topology(dataset_dir)["faces"]
+    cols = math.ceil(math.sqrt(len(samples)))
+    rows = math.ceil(len(samples) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(2.2 * cols, 2.2 * rows), squeeze=False)
+    for ax, sample in itertools.zip_longest(axes.flat, samples):
+        if sample is None:
+            ax.axis("off")
+        else:
+            draw_tile(ax, sample, faces)
+    fig.subplots_adjust(0.01, 0.01, 0.99, 0.99, 0.03, 0.03)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out

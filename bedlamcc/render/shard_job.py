@@ -1,0 +1,86 @@
+"""What one render process does: render whole shards, sample by sample (imports bpy).
+
+The process keeps its body model and Blender scene between shards; the pool replaces the
+process after ``render.restart_every`` samples so memory cannot creep.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bedlamcc.annotate import make_labels
+from bedlamcc.assets import list_hdris
+from bedlamcc.bodies import PART_NAMES, make_body_model
+from bedlamcc.bodies.mesh import camera_clearance
+from bedlamcc.config import DatasetConfig
+from bedlamcc.render.worker import BlenderRenderer
+from bedlamcc.shards import ShardPlan, ShardWriter, encode_sample
+from bedlamcc.spec import make_spec, place_camera
+
+_STATE: dict = {}
+
+
+@contextlib.contextmanager
+def quiet_stdout():
+    """Silence Blender's per-render console lines (written by C code to fd 1)."""
+    saved = os.dup(1)
+    with open(os.devnull, "wb") as devnull:
+        os.dup2(devnull.fileno(), 1)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+
+
+def process_state(cfg: DatasetConfig) -> dict:
+    """Body model, HDRIs and renderer of this process, built on first use."""
+    if not _STATE:
+        body_model = make_body_model(cfg.body)
+        hdris = list_hdris(cfg.lighting.hdri_dir)
+        rest = body_model.mesh(body_model.sample_body(np.random.default_rng(0)))
+        with quiet_stdout():
+            renderer = BlenderRenderer(cfg.render, body_model.faces, body_model.vertex_part,
+                                       rest.vertices, PART_NAMES, hdris)
+        _STATE.update(body_model=body_model, hdris=hdris, renderer=renderer)
+    return _STATE
+
+
+def render_sample(cfg: DatasetConfig, index: int, state: dict) -> tuple[str, dict, str, float]:
+    """Key, encoded files, split and Cycles seconds of sample ``index``."""
+    body_model, renderer = state["body_model"], state["renderer"]
+    spec = make_spec(cfg, index, body_model, sorted(state["hdris"]))
+    mesh = body_model.mesh(spec.body)
+    pose = place_camera(cfg, spec.camera, mesh,
+                        lambda point: camera_clearance(mesh, body_model.faces, point))
+    with quiet_stdout():
+        images, seconds = renderer.render(mesh.vertices, pose.labels, spec.lighting,
+                                          spec.appearance, spec.render_seed)
+    labels = make_labels(cfg, spec, mesh, pose, images.seg, renderer.device)
+    return spec.key, encode_sample(images.rgb, images.depth, images.seg, labels), spec.split, seconds
+
+
+def render_shard(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None) -> dict:
+    """Render and write one shard atomically; returns its completion record plus timings."""
+    cfg = DatasetConfig.model_validate(cfg_data)
+    state = process_state(cfg)
+    start = time.perf_counter()
+    writer = ShardWriter(Path(out_dir) / "shards" / f"{plan.name}.tar")
+    render_seconds = 0.0
+    try:
+        for index in range(plan.first, plan.first + plan.count):
+            key, files, split, seconds = render_sample(cfg, index, state)
+            writer.write(key, files, split)
+            render_seconds += seconds
+            if progress is not None:
+                progress.put(1)
+    except BaseException:
+        writer.abort()
+        raise
+    record = writer.close(plan.first)
+    record["timing"] = {"wall_s": time.perf_counter() - start, "render_s": render_seconds}
+    return record

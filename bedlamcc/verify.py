@@ -1,0 +1,128 @@
+"""``bedlamcc verify DIR``: is the dataset what its manifest says, sample by sample?
+
+Checks, per shard listed in the manifest: the file exists, its sha256 and sample count match,
+every sample has all five files, decodes, validates against the label schema, has the key of
+its index range and the split the manifest counts; and on every ``mask_every``-th sample, the
+rendered person mask agrees with the label mesh projected with the stored K, R, t
+(IoU >= ``min_iou``). Every problem is reported with its shard and sample.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from bedlamcc.shards import (
+    ShardError,
+    decode_sample,
+    file_sha256,
+    iter_raw_samples,
+    load_manifest,
+    load_topology,
+    sample_key,
+)
+
+
+@dataclass
+class VerifyReport:
+    """Problems found (each names its shard and sample) and what was checked."""
+
+    problems: list[str] = field(default_factory=list)
+    shards_checked: int = 0
+    samples_checked: int = 0
+    masks_checked: int = 0
+    mask_ious: list[float] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def text(self) -> str:
+        head = (f"checked {self.shards_checked} shard(s), {self.samples_checked} sample(s), "
+                f"{self.masks_checked} mask(s)")
+        if self.mask_ious:
+            head += f" (mask IoU min {min(self.mask_ious):.3f}, mean {np.mean(self.mask_ious):.3f})"
+        if self.ok:
+            return head + ": OK"
+        return head + f": {len(self.problems)} problem(s)\n  " + "\n  ".join(self.problems)
+
+
+def projected_mask(labels, faces: np.ndarray) -> np.ndarray:
+    """The label mesh rasterised with the stored camera (bool (H, W))."""
+    from blade.rasterize import rasterize_mask
+
+    width, height = labels.image_size
+    return rasterize_mask(labels.vertices_cam(), faces, labels.K, height, width)
+
+
+def mask_iou(a: np.ndarray, b: np.ndarray) -> float:
+    union = np.logical_or(a, b).sum()
+    return float(np.logical_and(a, b).sum() / union) if union else 1.0
+
+
+def check_sample(raw: dict, shard: dict, position: int, report: VerifyReport, faces,
+                 check_mask: bool, min_iou: float) -> str | None:
+    """Check one raw sample; returns its split (None if it could not be decoded)."""
+    where = f"{shard['path']} sample {raw.get('__key__')}"
+    expected_key = sample_key(shard["first_index"] + position)
+    if raw.get("__key__") != expected_key:
+        report.problems.append(f"{where}: expected key {expected_key} at position {position}")
+    try:
+        sample = decode_sample(raw)
+    except ShardError as error:
+        report.problems.append(f"{shard['path']}: {error}")
+        return None
+    if check_mask and sample["labels"].bbox is not None:
+        iou = mask_iou(sample["seg"] > 0, projected_mask(sample["labels"], faces))
+        report.masks_checked += 1
+        report.mask_ious.append(iou)
+        if iou < min_iou:
+            report.problems.append(f"{where}: rendered mask vs projected mesh IoU {iou:.3f} < {min_iou}")
+    return sample["labels"].split
+
+
+def check_shard(dataset_dir: Path, shard: dict, report: VerifyReport, faces, mask_every: int,
+                min_iou: float) -> None:
+    path = Path(dataset_dir) / shard["path"]
+    if not path.is_file():
+        report.problems.append(f"{shard['path']}: missing")
+        return
+    if file_sha256(path) != shard["sha256"]:
+        report.problems.append(f"{shard['path']}: sha256 does not match the manifest")
+    splits: dict[str, int] = {}
+    count = 0
+    try:
+        for position, raw in enumerate(iter_raw_samples(path)):
+            check_mask = mask_every > 0 and (shard["first_index"] + position) % mask_every == 0
+            split = check_sample(raw, shard, position, report, faces, check_mask, min_iou)
+            if split is not None:
+                splits[split] = splits.get(split, 0) + 1
+            count += 1
+    except ShardError as error:
+        report.problems.append(str(error))
+    report.shards_checked += 1
+    report.samples_checked += count
+    if count != shard["count"]:
+        report.problems.append(f"{shard['path']}: {count} sample(s), manifest says {shard['count']}")
+    if splits != shard["splits"] and count == shard["count"]:
+        report.problems.append(f"{shard['path']}: split counts {splits} differ from manifest {shard['splits']}")
+
+
+def verify_dataset(dataset_dir: Path, mask_every: int = 10, min_iou: float = 0.95,
+                   show_progress: bool = True) -> VerifyReport:
+    """Run every check on the dataset; never raises for bad data, reports it instead."""
+    report = VerifyReport()
+    try:
+        manifest = load_manifest(dataset_dir)
+        faces = load_topology(dataset_dir)["faces"] if mask_every > 0 else None
+    except (ShardError, OSError, ValueError, KeyError) as error:
+        report.problems.append(str(error))
+        return report
+    for shard in tqdm(manifest["shards"], unit="shard", disable=not show_progress):
+        check_shard(Path(dataset_dir), shard, report, faces, mask_every, min_iou)
+    total = sum(s["count"] for s in manifest["shards"])
+    if total != manifest["num_samples"]:
+        report.problems.append(f"manifest: shards hold {total} samples, num_samples says {manifest['num_samples']}")
+    return report

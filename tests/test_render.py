@@ -1,0 +1,106 @@
+"""The renderer end to end: conventions, determinism, resume after SIGKILL (needs bpy)."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("bpy")
+
+from bedlamcc.config import load_config  # noqa: E402
+from bedlamcc.generate import generate  # noqa: E402
+from bedlamcc.shards import iter_samples, load_manifest, load_topology  # noqa: E402
+from bedlamcc.verify import verify_dataset  # noqa: E402
+from blade.rasterize import rasterize_faces  # noqa: E402
+
+pytestmark = pytest.mark.render
+TINY = ["num_samples=6", "shard_size=3", "render.resolution=[96, 96]", "render.samples=4",
+        "camera.distance.far=[1.2, 3.0]", "splits.train=0.5", "splits.test=0.5", "splits.val=0.0"]
+
+
+@pytest.fixture(scope="module")
+def tiny_dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("render") / "tiny"
+    summary = generate(load_config("quickstart", TINY), out, workers=1, show_progress=False)
+    assert summary.manifest is not None
+    return out
+
+
+def mesh_depth(labels, faces):
+    """Planar depth of the label mesh per pixel (0 off the mesh), rasterised in numpy."""
+    vertices = labels.vertices_cam().astype(np.float64)
+    width, height = labels.image_size
+    face_id, bary = rasterize_faces(vertices, faces, labels.K, height, width)
+    inv_z = 1.0 / vertices[faces[np.maximum(face_id, 0)], 2]
+    depth = 1.0 / (bary * inv_z).sum(axis=-1)
+    return np.where(face_id >= 0, depth, 0.0), face_id >= 0
+
+
+def test_mask_and_depth_match_projected_label_mesh(tiny_dataset):
+    faces = load_topology(tiny_dataset)["faces"].astype(np.int64)
+    checked = 0
+    for sample in iter_samples(tiny_dataset):
+        rendered = sample["seg"] > 0
+        if rendered.sum() < 300:  # too few pixels for a meaningful IoU
+            continue
+        depth, projected = mesh_depth(sample["labels"], faces)
+        iou = (rendered & projected).sum() / (rendered | projected).sum()
+        assert iou >= 0.97, f"{sample['key']}: IoU {iou:.3f}"
+        both = rendered & projected
+        assert np.median(np.abs(sample["depth"][both] - depth[both])) < 0.01
+        checked += 1
+    assert checked >= 2
+
+
+def test_part_ids_and_labels_are_consistent(tiny_dataset):
+    for sample in iter_samples(tiny_dataset):
+        labels = sample["labels"]
+        assert sample["seg"].max() <= 24
+        assert (sample["depth"] > 0).sum() == (sample["seg"] > 0).sum()
+        assert labels.tz == pytest.approx(labels.joints_cam[0, 2], abs=1e-5)
+        assert sample["rgb"].std() > 5  # a real image, not a blank
+
+
+def test_dataset_verifies(tiny_dataset):
+    report = verify_dataset(tiny_dataset, mask_every=1, show_progress=False)
+    assert report.ok, report.text()
+
+
+def test_regeneration_is_byte_identical(tiny_dataset, tmp_path):
+    again = tmp_path / "again"
+    generate(load_config("quickstart", TINY), again, workers=2, show_progress=False)
+    first, second = load_manifest(tiny_dataset), load_manifest(again)
+    assert [s["sha256"] for s in first["shards"]] == [s["sha256"] for s in second["shards"]]
+
+
+def test_sigkill_then_rerun_gives_every_sample_once(tmp_path):
+    out = tmp_path / "killed"
+    command = [sys.executable, "-m", "bedlamcc.cli", "generate", "--config", "quickstart", "--out",
+               str(out), "--quiet"] + [a for o in TINY for a in ("--set", o)]
+    process = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while time.time() < deadline and not list((out / "shards").glob("shard-000000.json")):
+        time.sleep(0.2)
+    os.killpg(process.pid, signal.SIGKILL)  # the CLI and its render workers
+    process.wait()
+    assert not (out / "manifest.json").exists()
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    keys = [s["key"] for s in iter_samples(out)]
+    assert keys == [f"{i:09d}" for i in range(6)]
+    assert verify_dataset(out, mask_every=0, show_progress=False).ok
+
+
+def test_resume_with_another_config_refuses(tiny_dataset, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, copy)
+    result = subprocess.run([sys.executable, "-m", "bedlamcc.cli", "generate", "--config", "quickstart",
+                             "--out", str(copy)] + [a for o in TINY + ["render.samples=8"] for a in ("--set", o)],
+                            capture_output=True, text=True)
+    assert result.returncode == 2
+    assert "render.samples: 4 -> 8" in result.stderr
