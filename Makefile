@@ -22,7 +22,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m bedlamcc.demo --out $(DEMO_OUT)
+	$(PY) -m blade.demo --out $(DEMO_OUT)
 
 test: $(STAMP)
 	$(PY) -m pytest -q

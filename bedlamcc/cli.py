@@ -32,12 +32,8 @@ def cmd_generate(args) -> int:
     if args.slice:
         index, count = (int(v) for v in args.slice.split("/"))
         shard_range = slice_of(index, count, len(plan_shards(cfg.num_samples, cfg.shard_size)))
-    if args.executor == "ray":
-        from bedlamcc.ray_executor import generate_with_ray
-        summary = generate_with_ray(cfg, Path(args.out), address=args.address, shard_range=shard_range)
-    else:
-        summary = generate(cfg, Path(args.out), workers=args.workers, shard_range=shard_range,
-                           show_progress=not args.quiet)
+    summary = generate(cfg, Path(args.out), workers=args.workers, shard_range=shard_range,
+                       show_progress=not args.quiet, executor=args.executor, address=args.address)
     print(summary.text())
     return 0
 

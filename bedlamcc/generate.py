@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import multiprocessing
 import queue
+import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
@@ -108,9 +109,21 @@ def remove_partials(out_dir: Path) -> None:
         path.unlink()
 
 
+def _drop_blender_script_paths() -> None:
+    """A parent that imported bpy passes Blender's script folders on sys.path to spawned
+    children, where they would shadow the real ``bpy`` module."""
+    sys.path[:] = [p for p in sys.path if not ("bpy" in Path(p).parts and "scripts" in Path(p).parts)]
+
+
+def run_shard_task(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None) -> dict:
+    """Render one shard in this (worker) process; bpy is imported here only."""
+    _drop_blender_script_paths()
+    from bedlamcc.render.shard_job import render_shard
+    return render_shard(cfg_data, out_dir, plan, progress=progress)
+
+
 def _run_shard(cfg_data: dict, out_dir: str, plan: ShardPlan) -> dict:
-    from bedlamcc.render.shard_job import render_shard  # bpy is imported in workers only
-    return render_shard(cfg_data, out_dir, plan, progress=_PROGRESS)
+    return run_shard_task(cfg_data, out_dir, plan, progress=_PROGRESS)
 
 
 _PROGRESS = None
@@ -151,8 +164,10 @@ def _drain(progress_queue, bar) -> None:
 
 
 def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
-             shard_range: tuple[int, int] | None = None, show_progress: bool = True) -> GenerateSummary:
-    """Render every missing shard of ``cfg`` (or of a slice) into ``out_dir``."""
+             shard_range: tuple[int, int] | None = None, show_progress: bool = True,
+             executor: str = "local", address: str | None = None) -> GenerateSummary:
+    """Render every missing shard of ``cfg`` (or of a slice) into ``out_dir``, on ``workers``
+    local processes or, with ``executor="ray"``, on the Ray cluster at ``address``."""
     out_dir = Path(out_dir)
     start = time.perf_counter()
     prepare_output(cfg, out_dir)
@@ -161,7 +176,13 @@ def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
     plans = plan_shards(cfg.num_samples, cfg.shard_size)
     chosen = select_shards(plans, shard_range)
     pending = [p for p in chosen if complete_record(out_dir / "shards" / f"{p.name}.tar") is None]
-    new_records = run_local(cfg, out_dir, pending, workers, show_progress) if pending else []
+    if not pending:
+        new_records = []
+    elif executor == "ray":
+        from bedlamcc.ray_executor import run_ray
+        new_records = run_ray(cfg, out_dir, pending, address, show_progress)
+    else:
+        new_records = run_local(cfg, out_dir, pending, workers, show_progress)
     summary = GenerateSummary(out_dir, len(chosen), len(pending), sum(p.count for p in pending),
                               time.perf_counter() - start,
                               sum(r["timing"]["render_s"] for r in new_records),
@@ -180,8 +201,7 @@ def collect_records(out_dir: Path, plans: list[ShardPlan]) -> list[dict]:
 
 
 def parse_shard_range(text: str | None) -> tuple[int, int] | None:
-    """``START:STOP`` (stop exclusive) or ``INDEX/COUNT`` (slice INDEX of COUNT equal slices,
-    resolved later against the number of shards): returned as given for START:STOP."""
+    """``START:STOP`` (shard indices, stop exclusive) or None."""
     if text is None:
         return None
     try:

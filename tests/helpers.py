@@ -1,7 +1,10 @@
 """Small synthetic samples for tests that do not need Blender."""
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
+import pytest
 
 from bedlamcc.labels import CameraLabels, SampleLabels
 from bedlamcc.shards import encode_sample, sample_key
@@ -40,3 +43,13 @@ def fake_images(index: int, size=(32, 24)):
 def fake_sample_files(index: int, split: str = "train") -> dict[str, bytes]:
     rgb, depth, seg = fake_images(index)
     return encode_sample(rgb, depth, seg, fake_labels(index, split))
+
+
+# A tiny real dataset (6 samples in 2 shards at 96 px) shared by the render and tooling tests.
+TINY_RENDER = ["num_samples=6", "shard_size=3", "render.resolution=[96, 96]", "render.samples=4",
+               "camera.distance.far=[1.2, 3.0]", "splits.train=0.5", "splits.test=0.5", "splits.val=0.0"]
+
+# Never import bpy in the test process: it would put Blender's script folders on sys.path,
+# which spawned render workers inherit. Look it up instead.
+requires_bpy = pytest.mark.skipif(importlib.util.find_spec("bpy") is None,
+                                  reason="bpy (Blender as a module) is not installed")

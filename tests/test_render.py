@@ -10,25 +10,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("bpy")
+from bedlamcc.config import load_config
+from bedlamcc.generate import generate
+from bedlamcc.shards import iter_samples, load_manifest, load_topology
+from bedlamcc.verify import verify_dataset
+from blade.rasterize import rasterize_faces
+from tests.helpers import TINY_RENDER as TINY
+from tests.helpers import requires_bpy
 
-from bedlamcc.config import load_config  # noqa: E402
-from bedlamcc.generate import generate  # noqa: E402
-from bedlamcc.shards import iter_samples, load_manifest, load_topology  # noqa: E402
-from bedlamcc.verify import verify_dataset  # noqa: E402
-from blade.rasterize import rasterize_faces  # noqa: E402
-
-pytestmark = pytest.mark.render
-TINY = ["num_samples=6", "shard_size=3", "render.resolution=[96, 96]", "render.samples=4",
-        "camera.distance.far=[1.2, 3.0]", "splits.train=0.5", "splits.test=0.5", "splits.val=0.0"]
-
-
-@pytest.fixture(scope="module")
-def tiny_dataset(tmp_path_factory):
-    out = tmp_path_factory.mktemp("render") / "tiny"
-    summary = generate(load_config("quickstart", TINY), out, workers=1, show_progress=False)
-    assert summary.manifest is not None
-    return out
+pytestmark = [pytest.mark.render, requires_bpy]
 
 
 def mesh_depth(labels, faces):

@@ -70,13 +70,16 @@ class BlenderRenderer:
         handles.sun.data.energy = lighting["sun_strength"]
         handles.sun.data.color = lighting["sun_color"]
 
+    def set_appearance(self, appearance: dict) -> None:
+        apply_appearance(self.handles.materials, self.part_names, appearance)
+
     def render(self, vertices: np.ndarray, camera: CameraLabels, lighting: dict,
                appearance: dict, seed: int) -> tuple[RenderedImages, float]:
         """Render one sample. Returns the images and Cycles' own render time (s)."""
         self.set_body(vertices)
         self.set_camera(camera)
         self.set_lighting(lighting)
-        apply_appearance(self.handles.materials, self.part_names, appearance)
+        self.set_appearance(appearance)
         scene = self.handles.scene
         scene.cycles.seed = seed
         path = Path(self._tmp.name) / f"render-{os.getpid()}.exr"

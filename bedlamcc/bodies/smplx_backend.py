@@ -1,0 +1,150 @@
+"""SMPL-X backend: the ``smplx`` package with the user's own (licensed) SMPL-X model file.
+
+The file is checked before loading: ``REQUIRED_KEYS`` must all be present and ``shapedirs``
+must hold >= 20 columns (10 shape + 10 expression, as in SMPL-X v1.0; v1.1 has 400). Posing is
+smplx's linear blend skinning with the 22 body joints from the pose, a neutral jaw and eyes
+and smplx's mean hand pose (``flat_hand_mean=False``), no expression; vertices and joints are
+turned from SMPL-X's Y-up frame into the body frame by ``SMPLX_TO_BODY``.
+
+Parts: joints 0-21 are their own parts, jaw and eyes belong to the head, the 15 finger joints of
+each hand to ``left_hand`` / ``right_hand``. ``uv`` is None: SMPL-X's npz carries no UVs.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from bedlamcc.bodies.base import PART_NAMES, SMPLX_TO_BODY, BodyModel
+from bedlamcc.bodies.config import SmplxConfig
+
+REQUIRED_KEYS = (
+    "v_template", "f", "J_regressor", "weights", "kintree_table", "shapedirs", "posedirs",
+    "hands_componentsl", "hands_componentsr", "hands_meanl", "hands_meanr",
+    "lmk_faces_idx", "lmk_bary_coords",
+)
+NUM_JOINTS = 55
+MIN_SHAPEDIRS = 20
+_WHERE_FROM = ("SMPL-X model files are licensed and not shipped: register at "
+               "https://smpl-x.is.tue.mpg.de, download the SMPL-X npz models and point "
+               "body.smplx.model_path at one (or at their folder)")
+
+JOINT_PART = np.array(list(range(22)) + [PART_NAMES.index("head")] * 3
+                      + [PART_NAMES.index("left_hand")] * 15
+                      + [PART_NAMES.index("right_hand")] * 15, np.uint8)
+"""Part id of each of SMPL-X's 55 joints."""
+
+
+class SmplxModelNotFoundError(FileNotFoundError):
+    """No SMPL-X model file where the config says (message names the path and the website)."""
+
+
+class SmplxModelError(ValueError):
+    """A SMPL-X model file that is not one (message names the path and what is wrong)."""
+
+
+def resolve_model_file(cfg: SmplxConfig) -> Path:
+    """The npz to load: ``model_path`` itself, or ``SMPLX_{GENDER}.npz`` inside that folder."""
+    if cfg.model_path is None:
+        raise SmplxModelNotFoundError(f"body.model is 'smplx' but body.smplx.model_path is not "
+                                      f"set. {_WHERE_FROM}.")
+    path = Path(cfg.model_path).expanduser()
+    if path.is_dir():
+        path = path / f"SMPLX_{cfg.gender.upper()}.npz"
+    if not path.is_file():
+        raise SmplxModelNotFoundError(f"SMPL-X model file not found: {path}. {_WHERE_FROM}.")
+    return path
+
+
+def _array_shapes(path: Path) -> dict[str, tuple]:
+    """Shape of each required array present in the npz at ``path``, and the keys it has."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {key: (data[key].shape if key in REQUIRED_KEYS else None)
+                    for key in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
+        raise SmplxModelError(f"{path} is not a readable SMPL-X npz file ({error}). "
+                              f"{_WHERE_FROM}.") from error
+
+
+def check_model_file(path: Path) -> None:
+    """Raise ``SmplxModelError`` unless ``path`` is an npz with SMPL-X's keys and shapes."""
+    shapes = _array_shapes(path)
+    missing = [key for key in REQUIRED_KEYS if key not in shapes]
+    if missing:
+        raise SmplxModelError(f"{path} is not a SMPL-X model file: missing keys {missing} "
+                              f"(found {sorted(shapes)}). {_WHERE_FROM}.")
+    problems = _shape_problems(shapes)
+    if problems:
+        raise SmplxModelError(f"{path} is not a SMPL-X model file: {'; '.join(problems)}. "
+                              f"{_WHERE_FROM}.")
+
+
+def _shape_problems(shapes: dict[str, tuple]) -> list[str]:
+    """What is wrong with the array shapes of a SMPL-X file (empty when nothing)."""
+    n_vertices = shapes["v_template"][0]
+    expected = {"kintree_table": (2, NUM_JOINTS), "weights": (n_vertices, NUM_JOINTS),
+                "J_regressor": (NUM_JOINTS, n_vertices)}
+    problems = [f"{key} has shape {shapes[key]}, expected {want}"
+                for key, want in expected.items() if tuple(shapes[key]) != want]
+    if len(shapes["shapedirs"]) != 3 or shapes["shapedirs"][2] < MIN_SHAPEDIRS:
+        problems.append(f"shapedirs has shape {shapes['shapedirs']}, expected "
+                        f"({n_vertices}, 3, >= {MIN_SHAPEDIRS})")
+    return problems
+
+
+def _import_smplx():
+    """The ``smplx`` package, with install advice when it is missing."""
+    try:
+        import smplx
+        import smplx.lbs  # noqa: F401
+    except ImportError as error:
+        raise ImportError("body.model 'smplx' needs the smplx package: "
+                          "pip install 'bedlamcc[smplx]'") from error
+    return smplx
+
+
+class SmplxBodyModel(BodyModel):
+    """SMPL-X bodies: betas ~ N(0, beta_std) clipped to +-beta_clip, the configured gender.
+    ``forward`` takes (B, num_betas) betas."""
+
+    name = "smplx"
+
+    def __init__(self, cfg: SmplxConfig, pose_source) -> None:
+        super().__init__(pose_source)
+        smplx = _import_smplx()
+        path = resolve_model_file(cfg)
+        check_model_file(path)
+        self.cfg = cfg
+        self.model_file = path
+        self.smplx = smplx.SMPLX(str(path), gender=cfg.gender, num_betas=cfg.num_betas,
+                                 use_pca=False, flat_hand_mean=False, ext="npz")
+        self._lbs = smplx.lbs.lbs
+        self.num_betas = self.smplx.num_betas
+        self.faces = np.asarray(self.smplx.faces, np.int32)
+        self.vertex_part = JOINT_PART[self.smplx.lbs_weights.argmax(1).cpu().numpy()]
+        self.uv = None
+        self.register_buffer("smplx_to_body", torch.tensor(SMPLX_TO_BODY, dtype=torch.float32),
+                             persistent=False)
+
+    def sample_shape(self, rng: np.random.Generator) -> tuple[str, dict]:
+        cfg = self.cfg
+        betas = np.clip(rng.normal(0.0, cfg.beta_std, self.num_betas), -cfg.beta_clip,
+                        cfg.beta_clip)
+        return cfg.gender, {"betas": betas.tolist()}
+
+    def shape_tensor(self, shapes: list[dict]) -> torch.Tensor:
+        return torch.tensor([s["betas"] for s in shapes], dtype=torch.float32)
+
+    def forward(self, shape: torch.Tensor, pose: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        model = self.smplx
+        full_pose = torch.cat([pose, pose.new_zeros(len(pose), NUM_JOINTS - 22, 3)], 1)
+        full_pose = full_pose.reshape(len(pose), -1) + model.pose_mean
+        vertices, joints = self._lbs(shape, full_pose, model.v_template, model.shapedirs,
+                                     model.posedirs, model.J_regressor, model.parents,
+                                     model.lbs_weights)
+        c = self.smplx_to_body
+        return vertices @ c.T, joints[:, :22] @ c.T
