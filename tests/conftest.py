@@ -1,0 +1,43 @@
+"""Session-wide fixtures shared by all test modules.
+
+- ``anny_model``: the one Anny body model of the session (default ``BodyConfig``). Its first
+  construction on a machine builds Anny's cache under ``ANNY_CACHE_DIR`` (~1 min, ~800 MB);
+  afterwards it loads in about a second.
+- ``smplx_model_file``: a synthetic SMPL-X-format npz (~660 vertices, 55 joints) in a temp dir.
+- ``smplx_model``: the SMPL-X backend built on that file.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from bedlamcc.bodies import BodyConfig, make_body_model
+from bedlamcc.bodies.synthetic_smplx import write_synthetic_smplx
+
+
+@pytest.fixture(scope="session")
+def anny_model():
+    return make_body_model(BodyConfig())
+
+
+@pytest.fixture(scope="session")
+def smplx_model_file(tmp_path_factory):
+    return write_synthetic_smplx(tmp_path_factory.mktemp("smplx") / "SMPLX_NEUTRAL.npz")
+
+
+@pytest.fixture(scope="session")
+def smplx_model(smplx_model_file):
+    return make_body_model(BodyConfig(model="smplx", smplx={"model_path": smplx_model_file}))
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory):
+    """A real generated dataset (tests.helpers.TINY_RENDER on the quickstart preset)."""
+    from bedlamcc.config import load_config
+    from bedlamcc.generate import generate
+    from tests.helpers import TINY_RENDER
+
+    out = tmp_path_factory.mktemp("render") / "tiny"
+    summary = generate(load_config("quickstart", TINY_RENDER), out, workers=1, show_progress=False)
+    assert summary.manifest is not None
+    return out
