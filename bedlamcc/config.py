@@ -10,33 +10,24 @@ for misspelt keys.
 """
 from __future__ import annotations
 
-import difflib
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from bedlamcc.bodies.config import BodyConfig
+from bedlamcc.config_base import (  # noqa: F401  (re-exported for users of bedlamcc.config)
+    ConfigError,
+    Strict,
+    apply_override,
+    find_preset,
+    ordered_range,
+    read_yaml,
+    validate_model,
+)
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 SPINE_BONES = ("pelvis", "spine1", "spine2", "spine3", "neck", "head")
-
-
-class ConfigError(ValueError):
-    """A configuration problem, phrased for the user (key, value, what is allowed)."""
-
-
-class Strict(BaseModel):
-    """Base for config sections: unknown keys are errors, values are validated on assignment."""
-
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
-
-
-def _ordered_range(value: tuple[float, float]) -> tuple[float, float]:
-    if value[0] > value[1]:
-        raise ValueError(f"range must be [low, high] with low <= high, got {list(value)}")
-    return value
 
 
 class DistanceConfig(Strict):
@@ -58,7 +49,7 @@ class DistanceConfig(Strict):
     def _positive_range(cls, value: tuple[float, float]) -> tuple[float, float]:
         if value[0] <= 0.05:
             raise ValueError(f"distances must be > 0.05 m, got {list(value)}")
-        return _ordered_range(value)
+        return ordered_range(value)
 
 
 class AimNoiseConfig(Strict):
@@ -101,7 +92,7 @@ class FocalConfig(Strict):
     def _jitter(cls, value: tuple[float, float]) -> tuple[float, float]:
         if value[0] <= 0:
             raise ValueError(f"jitter factors must be > 0, got {list(value)}")
-        return _ordered_range(value)
+        return ordered_range(value)
 
 
 class CameraConfig(Strict):
@@ -121,14 +112,14 @@ class CameraConfig(Strict):
     @field_validator("azimuth_deg")
     @classmethod
     def _azimuth(cls, value: tuple[float, float]) -> tuple[float, float]:
-        return _ordered_range(value)
+        return ordered_range(value)
 
     @field_validator("polar_deg")
     @classmethod
     def _polar(cls, value: tuple[float, float]) -> tuple[float, float]:
         if not (0.0 <= value[0] and value[1] <= 180.0):
             raise ValueError(f"polar angles must lie in [0, 180] degrees, got {list(value)}")
-        return _ordered_range(value)
+        return ordered_range(value)
 
 
 class SunConfig(Strict):
@@ -143,7 +134,7 @@ class SunConfig(Strict):
     @field_validator("yaw_deg", "pitch_deg", "strength", "color")
     @classmethod
     def _ranges(cls, value: tuple[float, float]) -> tuple[float, float]:
-        return _ordered_range(value)
+        return ordered_range(value)
 
 
 class LightingConfig(Strict):
@@ -158,7 +149,7 @@ class LightingConfig(Strict):
     @field_validator("hdri_strength", "hdri_rotation_deg")
     @classmethod
     def _ranges(cls, value: tuple[float, float]) -> tuple[float, float]:
-        return _ordered_range(value)
+        return ordered_range(value)
 
 
 class AppearanceConfig(Strict):
@@ -222,45 +213,8 @@ class DatasetConfig(Strict):
 
 
 def preset_path(name_or_path: str | Path) -> Path:
-    """A preset name (``paper``, ``quickstart``, ...) or a path to a YAML file."""
-    path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml"):
-        if not path.is_file():
-            raise ConfigError(f"config file not found: {path}")
-        return path
-    candidate = CONFIG_DIR / f"{name_or_path}.yaml"
-    if not candidate.is_file():
-        names = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
-        raise ConfigError(f"unknown preset {str(name_or_path)!r}; presets: {names}")
-    return candidate
-
-
-def read_yaml(path: Path) -> dict[str, Any]:
-    """Safe-load a YAML mapping; anything but a mapping at the top is an error."""
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML: {error}") from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: the top level must be a mapping of keys, got {type(data).__name__}")
-    return data
-
-
-def apply_override(data: dict[str, Any], assignment: str) -> None:
-    """Apply ``a.b.c=value`` in place; the value is parsed as YAML (numbers, lists, null)."""
-    if "=" not in assignment:
-        raise ConfigError(f"override {assignment!r} must look like key.path=value")
-    key, raw = assignment.split("=", 1)
-    parts = key.strip().split(".")
-    node = data
-    for part in parts[:-1]:
-        child = node.setdefault(part, {})
-        if not isinstance(child, dict):
-            raise ConfigError(f"override {key!r}: {part!r} is a value, not a section")
-        node = child
-    node[parts[-1]] = yaml.safe_load(raw)
+    """A dataset preset name (``paper``, ``quickstart``, ...) or a path to a YAML file."""
+    return find_preset(name_or_path, CONFIG_DIR)
 
 
 def load_config(name_or_path: str | Path, overrides: list[str] | None = None) -> DatasetConfig:
@@ -269,39 +223,7 @@ def load_config(name_or_path: str | Path, overrides: list[str] | None = None) ->
     data = read_yaml(path)
     for assignment in overrides or []:
         apply_override(data, assignment)
-    return validate_config(data, source=str(path))
-
-
-def validate_config(data: dict[str, Any], source: str = "config") -> DatasetConfig:
-    """Validate a plain mapping into a DatasetConfig, with user-facing errors."""
-    try:
-        return DatasetConfig.model_validate(data)
-    except ValidationError as error:
-        lines = [describe_error(DatasetConfig, item) for item in error.errors()]
-        raise ConfigError(f"{source}: {len(lines)} problem(s)\n  " + "\n  ".join(lines)) from None
-
-
-def describe_error(model: type[BaseModel], item: dict[str, Any]) -> str:
-    """One line for one pydantic error: key, value, what is allowed, did-you-mean."""
-    key = ".".join(str(p) for p in item["loc"])
-    if item["type"] == "extra_forbidden":
-        allowed = _fields_at(model, item["loc"][:-1])
-        close = difflib.get_close_matches(str(item["loc"][-1]), allowed, n=1)
-        hint = f" (did you mean {'.'.join([*map(str, item['loc'][:-1]), close[0]])!r}?)" if close else ""
-        return f"{key}: unknown key{hint}; allowed here: {allowed}"
-    message = item["msg"].removeprefix("Value error, ")
-    return f"{key}: {message} (got {item.get('input')!r})"
-
-
-def _fields_at(model: type[BaseModel], loc: tuple) -> list[str]:
-    """Field names of the sub-model found by walking ``loc`` from ``model``."""
-    for part in loc:
-        field = model.model_fields.get(str(part))
-        annotation = getattr(field, "annotation", None)
-        if not (isinstance(annotation, type) and issubclass(annotation, BaseModel)):
-            return []
-        model = annotation
-    return sorted(model.model_fields)
+    return validate_model(DatasetConfig, data, source=str(path))
 
 
 def config_diff(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[str]:

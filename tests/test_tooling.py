@@ -4,7 +4,6 @@ import json
 import shutil
 import tarfile
 
-import numpy as np
 import pytest
 
 from bedlamcc.config import load_config

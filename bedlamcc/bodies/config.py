@@ -6,24 +6,19 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import AfterValidator, Field, field_validator, model_validator
 
 from bedlamcc.bodies.poses import ARCHETYPE_NAMES
+from bedlamcc.config_base import Strict, ordered_range
 
 
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
-
-
-def _ordered(value: tuple[float, float]) -> tuple[float, float]:
-    if value[0] > value[1]:
-        raise ValueError(f"range must be [low, high] with low <= high, got {list(value)}")
-    return value
+class _Section(Strict):
+    """A strict body-config section (unknown keys are errors)."""
 
 
 UnitRange = Annotated[
     tuple[Annotated[float, Field(ge=0.0, le=1.0)], Annotated[float, Field(ge=0.0, le=1.0)]],
-    AfterValidator(_ordered),
+    AfterValidator(ordered_range),
 ]
 """[low, high] within [0, 1], sampled uniformly."""
 
