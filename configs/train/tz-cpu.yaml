@@ -2,7 +2,7 @@
 # 112 px crops (benchmarks/bench_tz.py measures the throughput this budget assumes).
 name: tz-cpu
 seed: 0
-steps: 4000
+steps: 2400
 checkpoint_every: 500
 keep_checkpoints: 2
 log_every: 10

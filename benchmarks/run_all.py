@@ -1,0 +1,16 @@
+"""`make bench`: every benchmark in turn, each printing its figures and its baseline ratio."""
+from __future__ import annotations
+
+import importlib
+
+BENCHMARKS = ("bench_bodies", "bench_camera", "bench_tz", "bench_render")
+
+
+def main() -> None:
+    for name in BENCHMARKS:
+        print(f"\n=== benchmarks.{name}", flush=True)
+        importlib.import_module(f"benchmarks.{name}").main([])
+
+
+if __name__ == "__main__":
+    main()

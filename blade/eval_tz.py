@@ -1,0 +1,175 @@
+"""Evaluation of F^Tz on a held-out split, against the best constant prediction.
+
+Metrics (blade.metrics): E_Tz = |Tz - Tz_gt| (m) and E_1/Tz = |1/Tz - 1/Tz_gt| (1/m), mean and
+median, over all samples and per band of true depth [0.3, 0.6), [0.6, 1.2), [1.2, 3), [3, 10] m.
+Baseline: the constant c minimising mean |c - Tz| / Tz over the train split, i.e. the median of
+the train Tz weighted by 1/Tz. Writes ``tz_eval.json``, ``tz_eval.md``, ``tz_predictions.csv``
+and ``tz_scatter.png`` (predicted vs true Tz, log axes) to the output folder.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from blade.checkpoint import load_checkpoint
+from blade.data import SampleSource, ShardSource, TzStream, make_loader, split_tz_values
+from blade.metrics import depth_error, inverse_depth_error
+from blade.models.tz_net import TzNet, build_tz_net
+from blade.train_config import TrainConfig, validate_train_config
+
+DEPTH_BANDS = ((0.3, 0.6), (0.6, 1.2), (1.2, 3.0), (3.0, 10.0))  # metres; the last includes 10
+METRICS = {"E_Tz": depth_error, "E_1/Tz": inverse_depth_error}
+
+
+def constant_baseline(train_tz: np.ndarray) -> float:
+    """argmin_c sum_i |c - t_i| / t_i: the weighted median of t with weights 1/t (m)."""
+    order = np.argsort(train_tz)
+    values, weights = train_tz[order], 1.0 / train_tz[order]
+    cumulative = np.cumsum(weights)
+    return float(values[np.searchsorted(cumulative, 0.5 * cumulative[-1])])
+
+
+def band_masks(tz_gt: np.ndarray) -> dict[str, np.ndarray]:
+    """Boolean masks of the samples in each depth band (plus "all"), keyed "lo-hi" in metres."""
+    masks = {"all": np.ones_like(tz_gt, dtype=bool)}
+    for low, high in DEPTH_BANDS:
+        upper = tz_gt <= high if high == DEPTH_BANDS[-1][1] else tz_gt < high
+        masks[f"{low:g}-{high:g}"] = (tz_gt >= low) & upper
+    return masks
+
+
+def error_table(tz: np.ndarray, tz_gt: np.ndarray) -> dict[str, dict]:
+    """Per band: n and, per metric, mean and median (None for an empty band)."""
+    table = {}
+    for band, mask in band_masks(tz_gt).items():
+        row: dict = {"n": int(mask.sum())}
+        for name, metric in METRICS.items():
+            errors = metric(tz[mask], tz_gt[mask]).numpy()
+            row[name] = {"mean": float(errors.mean()), "median": float(np.median(errors))} if errors.size else None
+        table[band] = row
+    return table
+
+
+@torch.no_grad()
+def predict(model: TzNet, stream: TzStream, num_workers: int, device: torch.device) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """(keys, predicted Tz, true Tz) over one pass of ``stream``."""
+    model.eval().to(device)
+    keys, preds, truths = [], [], []
+    for batch in make_loader(stream, num_workers):
+        preds.append(model(batch["image"].to(device)).cpu().double())
+        truths.append(batch["tz"].double())
+        keys += list(batch["key"])
+    if not keys:
+        raise ValueError(f"no {stream.split!r} samples to evaluate")
+    return keys, torch.cat(preds).numpy(), torch.cat(truths).numpy()
+
+
+def markdown(report: dict) -> str:
+    """The report's tables as Markdown (errors: E_Tz in m, E_1/Tz in 1/m)."""
+    lines = [f"# F^Tz on split `{report['split']}` ({report['num_samples']} samples)", "",
+             f"Constant baseline: Tz = {report['constant_tz']:.3f} m (from the train split).", ""]
+    header = ["band (m)", "n"] + [f"{m} {s} ({who})" for m in METRICS for s in ("mean", "median")
+                                  for who in ("model", "const")]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for band, row in report["model"].items():
+        cells = [band, str(row["n"])]
+        for metric in METRICS:
+            for stat in ("mean", "median"):
+                for who in ("model", "constant"):
+                    value = report[who][band][metric]
+                    cells.append("–" if value is None else f"{value[stat]:.4f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def scatter_plot(tz: np.ndarray, tz_gt: np.ndarray, constant: float, path: Path) -> None:
+    """Predicted vs true Tz, log-log, with the identity and the constant baseline."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    low, high = min(tz.min(), tz_gt.min()) * 0.9, max(tz.max(), tz_gt.max()) * 1.1
+    ax.scatter(tz_gt, tz, s=4, alpha=0.5, label="$F^{Tz}$")
+    ax.plot([low, high], [low, high], "k--", lw=1, label="Tz = Tz_gt")
+    ax.axhline(constant, color="tab:red", lw=1, label=f"constant {constant:.2f} m")
+    ax.set(xscale="log", yscale="log", xlim=(low, high), ylim=(low, high),
+           xlabel="true Tz (m)", ylabel="predicted Tz (m)")
+    ticks = [edge for edge in sorted({e for band in DEPTH_BANDS for e in band}) if low <= edge <= high]
+    for axis in (ax.xaxis, ax.yaxis):  # band edges as plain numbers, no minor-tick labels
+        axis.set_ticks(ticks, [f"{t:g}" for t in ticks])
+        axis.set_minor_formatter(NullFormatter())
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def load_tz_model(checkpoint: str | Path) -> tuple[TzNet, TrainConfig]:
+    """The trained model of a checkpoint (CPU) and its training config."""
+    state = load_checkpoint(checkpoint)
+    cfg = validate_train_config(state["config"], source=f"{checkpoint} config")
+    model = build_tz_net(cfg.model, load_weights=False)
+    model.load_state_dict(state["model"])
+    return model, cfg
+
+
+def _write_outputs(out: Path, report: dict, keys: list[str], tz: np.ndarray, tz_gt: np.ndarray) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "tz_eval.json").write_text(json.dumps(report, indent=1) + "\n")
+    (out / "tz_eval.md").write_text(markdown(report))
+    with open(out / "tz_predictions.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["key", "tz_gt", "tz_pred"])
+        writer.writerows(zip(keys, tz_gt.round(6), tz.round(6)))
+    scatter_plot(tz, tz_gt, report["constant_tz"], out / "tz_scatter.png")
+
+
+def eval_tz(checkpoint: str | Path, data_dir: str | Path | None, split: str = "test",
+            out_dir: str | Path | None = None, *, source: SampleSource | None = None,
+            batch_size: int | None = None, num_workers: int = 0, device: str = "auto") -> dict:
+    """Evaluate a checkpoint on ``split``; writes the report files and returns the report.
+
+    ``out_dir`` defaults to ``RUN/eval-{split}`` next to the run's ``checkpoints/`` folder."""
+    model, cfg = load_tz_model(checkpoint)
+    source = source or ShardSource(data_dir)
+    data_cfg = cfg.data.model_copy(update={"batch_size": batch_size or cfg.data.batch_size})
+    stream = TzStream(source, split, data_cfg, train=False)
+    use_cuda = device == "cuda" or (device == "auto" and torch.cuda.is_available())
+    keys, tz, tz_gt = predict(model, stream, num_workers, torch.device("cuda" if use_cuda else "cpu"))
+    train_tz = split_tz_values(source, cfg.data.train_split)
+    if train_tz.size == 0:
+        raise ValueError(f"no {cfg.data.train_split!r} samples for the constant baseline")
+    constant = constant_baseline(train_tz)
+    report = {"checkpoint": str(checkpoint), "split": split, "num_samples": len(keys), "constant_tz": constant,
+              "model": error_table(tz, tz_gt), "constant": error_table(np.full_like(tz_gt, constant), tz_gt)}
+    out = Path(out_dir) if out_dir else Path(checkpoint).resolve().parent.parent / f"eval-{split}"
+    _write_outputs(out, report, keys, tz, tz_gt)
+    report["out_dir"] = str(out)
+    return report
+
+
+def add_eval_tz_args(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``blade eval-tz``."""
+    parser.add_argument("--checkpoint", required=True, help="a checkpoints/step_*.pt of train-tz")
+    parser.add_argument("--data", required=True, help="bedlamcc dataset folder")
+    parser.add_argument("--split", default="test", choices=("train", "val", "test"))
+    parser.add_argument("--out", default=None, help="output folder (default: RUN/eval-SPLIT)")
+    parser.add_argument("--batch-size", type=int, default=None)
+    parser.add_argument("--workers", type=int, default=0, help="dataloader workers")
+
+
+def run_eval_tz(args: argparse.Namespace) -> int:
+    """``blade eval-tz``: evaluate, print the Markdown table and where the files went."""
+    report = eval_tz(args.checkpoint, args.data, args.split, args.out,
+                     batch_size=args.batch_size, num_workers=args.workers)
+    print(markdown(report))
+    print(f"written to {report['out_dir']}")
+    return 0

@@ -1,0 +1,154 @@
+"""Training configuration of F^Tz: YAML presets validated into pydantic models.
+
+Presets live in ``configs/train/{name}.yaml`` (``tz-vits``: the paper's ViT-S at 518 px;
+``tz-cpu``: a small model that trains on two CPU cores; ``tz-tiny``: tests). Units: metres for
+depths, pixels for image sizes, learning rates per optimiser step. Unknown keys and bad values
+raise ``ConfigError`` naming the key (same helpers and messages as the dataset config).
+"""
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from bedlamcc.config_base import Strict, apply_override, find_preset, read_yaml, validate_model
+
+TRAIN_CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "train"
+PATCH_SIZE = 14  # DINOv2 patch size in pixels
+
+
+class ModelConfig(Strict):
+    """TzNet architecture. Defaults are Depth Anything V2 Small (ViT-S/14, DPT neck 64 ch).
+
+    ``out_indices``: the 4 backbone layers (1-based) whose tokens feed the DPT neck.
+    ``backbone_image_size``: the input size the position embeddings are made for (px); other
+    sizes interpolate them. ``pretrained``: local path to a Hugging Face model directory or to
+    the official ``depth_anything_v2_vits.pth``; None trains from random initialisation.
+    """
+
+    hidden_size: int = Field(384, gt=0)
+    num_layers: int = Field(12, gt=0)
+    num_heads: int = Field(6, gt=0)
+    mlp_ratio: int = Field(4, gt=0)
+    out_indices: list[int] = Field(default_factory=lambda: [3, 6, 9, 12])
+    neck_hidden_sizes: list[int] = Field(default_factory=lambda: [48, 96, 192, 384])
+    fusion_hidden_size: int = Field(64, gt=0)
+    backbone_image_size: int = Field(518, gt=0)
+    interface_channels: int = Field(128, gt=0, description="conv interface width = decoder d_model")
+    decoder_layers: int = Field(2, gt=0)
+    decoder_heads: int = Field(4, gt=0)
+    decoder_ffn: int = Field(512, gt=0)
+    max_depth: float = Field(10.0, gt=0, description="metres; the output lies in (0, max_depth)")
+    init_tz: float = Field(1.0, gt=0, description="metres; the prediction at initialisation")
+    pretrained: str | None = None
+    freeze_backbone: bool = False
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "ModelConfig":
+        if len(self.out_indices) != 4 or len(self.neck_hidden_sizes) != 4:
+            raise ValueError("out_indices and neck_hidden_sizes need 4 entries (one per DPT level)")
+        if sorted(set(self.out_indices)) != self.out_indices or not 1 <= self.out_indices[0] <= self.out_indices[-1] <= self.num_layers:
+            raise ValueError(f"out_indices must increase within [1, num_layers={self.num_layers}]")
+        if self.hidden_size % self.num_heads:
+            raise ValueError("hidden_size must be divisible by num_heads")
+        if self.interface_channels % 4 or self.interface_channels % self.decoder_heads:
+            raise ValueError("interface_channels must be divisible by 4 and by decoder_heads")
+        if not 0 < self.init_tz < self.max_depth:
+            raise ValueError("init_tz must lie in (0, max_depth)")
+        return self
+
+
+class AugmentConfig(Strict):
+    """Photometric jitter applied to training crops (image values in [0, 1]).
+
+    brightness/contrast/saturation: factor drawn in [1 - x, 1 + x]; hue: rotation of the
+    chroma plane by up to ``hue`` turns; blur: Gaussian with sigma U(0, blur_sigma) px (crop
+    pixels) with probability ``blur_prob``; noise: Gaussian with std U(0, noise_std).
+    """
+
+    enabled: bool = True
+    brightness: float = Field(0.3, ge=0, le=1)
+    contrast: float = Field(0.3, ge=0, le=1)
+    saturation: float = Field(0.3, ge=0, le=1)
+    hue: float = Field(0.05, ge=0, le=0.5)
+    blur_prob: float = Field(0.2, ge=0, le=1)
+    blur_sigma: float = Field(1.5, ge=0)
+    noise_std: float = Field(0.02, ge=0)
+
+
+class DataConfig(Strict):
+    """Crops and loading. ``batch_size`` is per process (the global batch is × world size)."""
+
+    crop_size: int = Field(518, gt=0, description="px, a multiple of the patch size 14")
+    bbox_scale: float = Field(1.25, ge=1.0, description="square crop side / longer mask-box side")
+    batch_size: int = Field(16, gt=0)
+    num_workers: int = Field(4, ge=0)
+    shuffle_buffer: int = Field(256, ge=1, description="samples; 1 = no shuffling")
+    train_split: str = "train"
+    augment: AugmentConfig = Field(default_factory=AugmentConfig)
+
+    @field_validator("crop_size")
+    @classmethod
+    def _patch_multiple(cls, value: int) -> int:
+        if value % PATCH_SIZE:
+            raise ValueError(f"must be a multiple of the patch size {PATCH_SIZE}")
+        return value
+
+
+class OptimConfig(Strict):
+    """AdamW with two parameter groups (backbone, rest), linear warm-up then cosine decay."""
+
+    lr_backbone: float = Field(5e-6, ge=0)
+    lr_head: float = Field(5e-5, gt=0, description="neck, conv interface, decoder, output")
+    weight_decay: float = Field(0.01, ge=0)
+    betas: tuple[float, float] = (0.9, 0.999)
+    warmup_steps: int = Field(500, ge=0)
+    min_lr_ratio: float = Field(0.05, ge=0, le=1, description="final lr / peak lr")
+    grad_clip: float | None = Field(1.0, gt=0)
+
+
+class TrainConfig(Strict):
+    """One F^Tz training run (steps are optimiser steps)."""
+
+    name: str = "tz"
+    seed: int = 0
+    steps: int = Field(60000, gt=0)
+    checkpoint_every: int = Field(1000, gt=0)
+    keep_checkpoints: int = Field(3, ge=1)
+    log_every: int = Field(10, gt=0)
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    precision: Literal["fp32", "bf16"] = Field("fp32", description="bf16 autocast on CUDA only")
+    model: ModelConfig = Field(default_factory=ModelConfig)
+    data: DataConfig = Field(default_factory=DataConfig)
+    optim: OptimConfig = Field(default_factory=OptimConfig)
+
+
+# Keys that may change when a run resumes (they do not change what the next step computes).
+RESUMABLE_KEYS = ("steps", "checkpoint_every", "keep_checkpoints", "log_every")
+
+
+def preset_path(name_or_path: str | Path) -> Path:
+    """A YAML path, or the preset ``configs/train/{name}.yaml``."""
+    return find_preset(name_or_path, TRAIN_CONFIG_DIR, what="training preset")
+
+
+def validate_train_config(data: dict[str, Any], source: str = "training config") -> TrainConfig:
+    """Validate a mapping; raises ConfigError with one line per problem, naming the key."""
+    return validate_model(TrainConfig, data, source)
+
+
+def load_train_config(config: str | Path | TrainConfig | dict,
+                      overrides: list[str] | None = None) -> TrainConfig:
+    """A TrainConfig from a preset name, YAML path, mapping or TrainConfig, plus ``a.b=v`` overrides."""
+    if isinstance(config, TrainConfig):
+        data, source = config.model_dump(), "training config"
+    elif isinstance(config, dict):
+        data, source = copy.deepcopy(config), "training config"
+    else:
+        path = preset_path(config)
+        data, source = read_yaml(path), str(path)
+    for assignment in overrides or []:
+        apply_override(data, assignment)
+    return validate_train_config(data, source)
