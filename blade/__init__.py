@@ -1,0 +1,1 @@
+"""BLADE: pelvis-depth and pose networks, camera solver, metrics (see README and docs/CONTRACTS.md)."""

@@ -1,0 +1,198 @@
+"""Camera solving over a dataset: the BLADE solver against the heuristic baselines.
+
+:func:`solve_dataset` runs each method on every sample (ground-truth mesh in camera orientation,
+GT person mask, a pelvis depth from ``tz_source``) and scores it; :func:`write_report` writes
+``camera_report.md``, ``camera_report.json`` and ``camera_overlays.png`` (mask vs solved
+silhouette).  Per-sample metrics (see :mod:`blade.metrics`): ``E_f`` (relative), ``E_Txy`` (m),
+``E_Tz`` (m), ``mIoU`` and ``P-mIoU`` (percent; the solved mesh's hard silhouette and part map
+against the GT mask and segmentation).  The principal point is the image centre for all methods.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from blade.baselines import cliff_camera, constant_focal_camera, zolly_camera
+from blade.camera import solve_camera
+from blade.metrics import (
+    depth_error,
+    focal_error,
+    part_iou,
+    rasterize_mask,
+    rasterize_parts,
+    translation_xy_error,
+)
+
+METHODS = {
+    "blade": solve_camera,
+    "f5000": constant_focal_camera,
+    "zolly": zolly_camera,
+    "cliff": cliff_camera,
+}
+METRICS = ("E_f", "E_Txy", "E_Tz", "mIoU", "P-mIoU", "seconds")
+
+
+@dataclass
+class SolveResults:
+    """``rows``: one dict per (sample, method) with ``key``, ``method``, ``f_px``, ``T`` and the
+    :data:`METRICS`; ``overlays``: ``key``, ``mask``, ``silhouette`` (H, W) bool of the first
+    samples (solver); ``tz_source``: its description."""
+
+    rows: list = field(default_factory=list)
+    overlays: list = field(default_factory=list)
+    tz_source: str = "gt"
+
+
+def _sample_inputs(sample):
+    """Solver inputs from a shard sample (docs/CONTRACTS.md).
+
+    ``labels`` is a ``bedlamcc.labels.SampleLabels`` (``K, R, t`` in ``labels.camera``) or a
+    mapping with keys ``K, R, t, T, tz, vertices_world``.  Returns a dict: ``key``,
+    ``vertices_rel`` (V, 3) m (``R X + t - T``), ``mask`` (H, W) bool (``seg > 0``), ``seg``
+    (H, W) uint8, ``K`` (3, 3), ``T`` (3,), ``tz``.
+    """
+    labels = sample["labels"]
+
+    def get(name):
+        if isinstance(labels, Mapping):
+            return np.asarray(labels[name], np.float64)
+        source = labels.camera if name in ("K", "R", "t") else labels
+        return np.asarray(getattr(source, name), np.float64)
+
+    T = get("T")
+    X = get("vertices_world") @ get("R").T + get("t")
+    seg = np.asarray(sample["seg"])
+    return dict(key=sample["key"], vertices_rel=X - T, mask=seg > 0, seg=seg, K=get("K"), T=T, tz=float(get("tz")))
+
+
+def _tz_picker(tz_source, seed):
+    """``pick(index, sample, inputs) -> tz`` for ``"gt"``, ``"noisy:SIGMA"`` (``Tz_gt (1 + SIGMA e)``,
+    ``e ~ N(0, 1)`` seeded by ``(seed, index)``, at least 5 cm) or a callable ``f(sample) -> tz``."""
+    if callable(tz_source):
+        return lambda i, sample, inputs: float(tz_source(sample))
+    if tz_source == "gt":
+        return lambda i, sample, inputs: inputs["tz"]
+    if isinstance(tz_source, str) and tz_source.startswith("noisy:"):
+        sigma = float(tz_source.split(":", 1)[1])
+
+        def noisy(i, sample, inputs):
+            e = np.random.default_rng([seed, i]).standard_normal()
+            return max(0.05, inputs["tz"] * (1.0 + sigma * e))
+
+        return noisy
+    raise ValueError(f"unknown tz_source {tz_source!r}")
+
+
+def solve_dataset(
+    samples,
+    faces,
+    vertex_part,
+    *,
+    tz_source="gt",
+    methods=tuple(METHODS),
+    seed=0,
+    n_overlays=4,
+    n_parts=24,
+    solver_kwargs=None,
+):
+    """Solve and score every sample with each method (names in :data:`METHODS`).
+
+    samples: iterable of shard sample dicts; faces (F, 3) and vertex_part (V,) from the
+    dataset's topology; tz_source: see :func:`_tz_picker`; solver_kwargs go to
+    :func:`blade.camera.solve_camera`.  Returns :class:`SolveResults`.
+    """
+    pick_tz = _tz_picker(tz_source, seed)
+    results = SolveResults(tz_source=tz_source if isinstance(tz_source, str) else getattr(tz_source, "__name__", "callable"))
+    for i, sample in enumerate(samples):
+        inp = _sample_inputs(sample)
+        tz = pick_tz(i, sample, inp)
+        for name in methods:
+            kwargs = (solver_kwargs or {}) if name == "blade" else {}
+            start = time.perf_counter()
+            sol = METHODS[name](inp["vertices_rel"], faces, inp["mask"], tz, **kwargs)
+            seconds = time.perf_counter() - start
+            results.rows.append(_score(inp, sol, name, seconds, faces, vertex_part, n_parts))
+            if name == "blade" and len(results.overlays) < n_overlays:
+                sil = rasterize_mask(inp["vertices_rel"] + sol.T, faces, sol.K, *inp["mask"].shape)
+                results.overlays.append(dict(key=inp["key"], mask=inp["mask"], silhouette=sil))
+    return results
+
+
+def _score(inp, sol, method, seconds, faces, vertex_part, n_parts):
+    H, W = inp["mask"].shape
+    parts = rasterize_parts(inp["vertices_rel"] + sol.T, faces, sol.K, H, W, vertex_part)
+    return {
+        "key": inp["key"],
+        "method": method,
+        "f_px": sol.f_px,
+        "T": sol.T.tolist(),
+        "E_f": focal_error([sol.f_px], [inp["K"][0, 0]]).item(),
+        "E_Txy": translation_xy_error(sol.T[None], inp["T"][None]).item(),
+        "E_Tz": depth_error([sol.T[2]], [inp["tz"]]).item(),
+        "mIoU": sol.iou,
+        "P-mIoU": part_iou(parts[None], inp["seg"][None], n_parts).item(),
+        "seconds": seconds,
+    }
+
+
+def summarize(results):
+    """``{method: {metric: {"mean", "median"}}}`` over samples, methods in order of appearance."""
+    summary = {}
+    for method in dict.fromkeys(r["method"] for r in results.rows):
+        rows = [r for r in results.rows if r["method"] == method]
+        summary[method] = {
+            m: {"mean": float(np.mean([r[m] for r in rows])), "median": float(np.median([r[m] for r in rows]))}
+            for m in METRICS
+        }
+    return summary
+
+
+def write_report(results, out_dir):
+    """Write ``camera_report.md``, ``camera_report.json`` and ``camera_overlays.png`` to out_dir.
+
+    Returns the paths written.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = summarize(results)
+    n = len({r["key"] for r in results.rows})
+    paths = [out / "camera_report.json", out / "camera_report.md"]
+    paths[0].write_text(json.dumps(dict(tz_source=results.tz_source, n_samples=n, summary=summary, rows=results.rows), indent=1))
+    head = "| method | " + " | ".join(f"{m} mean | {m} median" for m in METRICS) + " |"
+    lines = [
+        f"# Camera solving ({n} samples, Tz from `{results.tz_source}`)",
+        "",
+        "E_f relative, E_Txy and E_Tz in m, mIoU and P-mIoU in percent, seconds per image.",
+        "",
+        head,
+        "|" + "---|" * (1 + 2 * len(METRICS)),
+    ]
+    for method, stats in summary.items():
+        cells = " | ".join(f"{stats[m]['mean']:.4g} | {stats[m]['median']:.4g}" for m in METRICS)
+        lines.append(f"| {method} | {cells} |")
+    paths[1].write_text("\n".join(lines) + "\n")
+    if results.overlays:
+        paths.append(out / "camera_overlays.png")
+        _plot_overlays(results.overlays, paths[-1])
+    return paths
+
+
+def _plot_overlays(overlays, path):
+    """Mask only red, silhouette only blue, both white."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(3 * len(overlays), 3))
+    axes = fig.subplots(1, len(overlays), squeeze=False)
+    for ax, o in zip(axes[0], overlays):
+        m, s = o["mask"], o["silhouette"]
+        ax.imshow(np.stack([m, m & s, s], axis=-1).astype(np.float32))
+        ax.set_title(str(o["key"]), fontsize=8)
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
