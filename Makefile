@@ -3,7 +3,7 @@
 PYTHON      ?= python3.11
 VENV        ?= .venv
 TORCH_SPEC  ?= torch==2.13.0
-EXTRAS      ?= render,smplx,dev
+EXTRAS      ?= render,smplx,cluster,dev
 DEMO_OUT    ?= out/demo
 PY          := $(VENV)/bin/python
 STAMP       := $(VENV)/.installed

@@ -46,7 +46,8 @@ class SplatRasterizer:
             tri = uv[faces]
             e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
             area = (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).abs() / 6.0
-            weights = torch.zeros(len(uv), dtype=uv.dtype).index_add(0, faces.reshape(-1), area.repeat_interleave(3))
+            weights = torch.zeros(len(uv), dtype=uv.dtype)
+            weights = weights.index_add(0, faces.reshape(-1), area.repeat_interleave(3))
             spacing = (uv[self.edges[:, 0]] - uv[self.edges[:, 1]]).norm(dim=1).median().item()
         base = uv.detach().floor()
         frac = uv - base
@@ -113,17 +114,18 @@ def main(argv=None):
     solve_camera(*cases[0][:3], cases[0][4][2])  # warm-up
     ref = run(cases, "contour", UNHURRIED)
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
-    print(f"{args.images} images {args.size}^2, {len(cases[0][1])} faces, {os.cpu_count()} CPUs, load average {load}")
-    print(f"{'rasteriser':<12}{'wall s':>8}{'CPU s':>7}{'IoU':>8}{'gap mean':>10}{'gap max':>9}{'E_f':>8}{'E_Txy cm':>10}")
+    print(f"{args.images} images {args.size}^2, {len(cases[0][1])} faces, {os.cpu_count()} CPUs, load {load}")
+    head = ("rasteriser", "wall s", "CPU s", "IoU", "gap mean", "gap max", "E_f", "E_Txy cm")
+    print(f"{head[0]:<12}" + "".join(f"{h:>10}" for h in head[1:]))
     rows = {"unhurried": ref, **{r: run(cases, r, DEFAULT_SCHEDULE) for r in RASTERIZERS}}
     for name, res in rows.items():
         gap = ref[:, 2] - res[:, 2]
-        print(
-            f"{name:<12}{res[:, 0].mean():>8.3f}{res[:, 1].mean():>7.3f}{res[:, 2].mean():>8.2f}{gap.mean():>10.2f}"
-            f"{gap.max():>9.2f}{res[:, 3].mean():>8.4f}{100 * res[:, 4].mean():>10.2f}"
-        )
+        wall, cpu, iou, e_f, e_txy = res.mean(axis=0)
+        cells = (wall, cpu, iou, gap.mean(), gap.max(), e_f, 100 * e_txy)
+        print(f"{name:<12}" + "".join(f"{v:>10.4g}" for v in cells))
     ratio = rows["splat"][:, 1].mean() / rows["contour"][:, 1].mean()
-    print(f"CPU time ratio splat/contour {ratio:.2f}; contour CPU s/image {rows['contour'][:, 1].mean():.2f} (goal 1.0)")
+    contour = rows["contour"][:, 1].mean()
+    print(f"CPU time ratio splat/contour {ratio:.2f}; contour CPU s/image {contour:.2f} (goal 1.0)")
 
 
 if __name__ == "__main__":

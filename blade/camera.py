@@ -86,7 +86,7 @@ def solution_for(vertices_rel, faces, mask, f_px, T, principal_point, history=()
 
 def _single_threaded(solve):
     """Run torch on one intra-op thread: the solver's tensors are small, and extra threads only
-    synchronise (a solve took 10x longer with 2 threads on a busy 2-core machine)."""
+    synchronise (the camera tests took 9x longer with 2 threads on a busy 2-core machine)."""
 
     @functools.wraps(solve)
     def wrapper(*args, **kwargs):
@@ -300,9 +300,8 @@ def _run_level(params, render, mask, c, level, index, history):
         pred = gaussian_blur(sil, level.blur)
         soft_iou = soft_iou_score(pred, target)
         proxy = mask_iou(hard, target_hard).item()
-        history.append(
-            dict(level=index, step=it, soft_iou=soft_iou.item(), iou=proxy, f_px=f.item(), T=T.detach().tolist())
-        )
+        step = dict(level=index, step=it, soft_iou=soft_iou.item(), iou=proxy)
+        history.append(dict(step, f_px=f.item(), T=T.detach().tolist()))
         if proxy > best_iou:
             best_iou, best = proxy, params.state()
         opt.zero_grad()

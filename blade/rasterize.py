@@ -14,17 +14,17 @@ its 0.5-level set is the hard mask exactly.
 
 Choice of soft rasteriser (``python -m benchmarks.bench_camera``: 6 posed Anny bodies, full
 27.4k-face mesh, 256 x 256, Tz 0.4-6 m, default schedule of :mod:`blade.camera`; 2 shared CPU
-cores, one torch thread)::
+cores at load ~2.5, one torch thread; the unhurried reference takes 4.0 s)::
 
     rasteriser              CPU s/image   IoU    gap to unhurried (mean/max)   E_f      E_Txy
-    contour (this module)      0.58       99.56        0.34 / 0.68 pt          0.0004   0.5 mm
-    vertex splatting           0.61       98.78        1.12 / 2.02 pt          0.0028   1.2 mm
+    contour (this module)      0.47       99.66        0.25 / 0.55 pt          0.0005   0.4 mm
+    vertex splatting           0.65       99.35        0.57 / 1.18 pt          0.0010   0.6 mm
 
 Vertex splatting (Gaussian splats of projected vertices weighted by projected area; the
-benchmark keeps it) is no faster -- the per-face bookkeeping dominates both -- and blurs thin
-parts, so it misses the 1-point goal.  The brief's first design, per-face soft triangles
-``sigmoid(d / sigma)`` over bounding boxes combined as ``1 - prod(1 - p)`` on a decimated mesh,
-was dropped during development (toy body, 12.5k faces decimated by vertex clustering to 1.4k
+benchmark keeps it) is slower -- per-face bookkeeping dominates both -- and blurs thin parts,
+missing the 1-point goal on one image; it is not kept here.  The first design, per-face soft
+triangles ``sigmoid(d / sigma)`` over bounding boxes combined as ``1 - prod(1 - p)`` on a
+decimated mesh, was dropped during development (toy body, 12.5k faces decimated by vertex clustering to 1.4k
 and 3k): the product swells the silhouette wherever many faces meet the outline (its 0.5-level
 set had IoU 63-95 with the exact mask at 64-256 px, worse at coarse levels where faces are
 sub-pixel), and decimation alone lost 3-9 IoU points on thin limbs.  The contour rasteriser
@@ -51,8 +51,10 @@ def _corners(uv, corners):
     """Corner coordinates ``xs, ys`` (k, N) px of polygons with vertex indices corners (k, N).
 
     Everything below works on this row layout: its 1-D gathers and row-wise arithmetic are
-    several times faster in numpy than the (N, k, 2) layout.
+    several times faster in numpy than the (N, k, 2) layout, provided the rows stay contiguous
+    (subsets are taken with ``np.take`` / ``np.compress``, not ``xs[:, idx]``).
     """
+    corners = np.ascontiguousarray(corners)
     return uv[:, 0][corners], uv[:, 1][corners]
 
 
@@ -106,7 +108,7 @@ def _row_spans(xs, ys, H, W):
     rows = rows[some]
     i = np.repeat(np.arange(len(some)), rows)
     y = y_lo[some][i] + np.arange(rows.sum()) - np.repeat(np.cumsum(rows) - rows, rows)
-    A, B, C = _edge_functions(xs[:, some], ys[:, some])
+    A, B, C = _edge_functions(np.take(xs, some, axis=1), np.take(ys, some, axis=1))
     left, right = x_lo[some][i].astype(np.float64), x_hi[some][i].astype(np.float64)
     ok = np.ones(len(i), bool)
     for k in range(3):
@@ -141,7 +143,8 @@ def _covered_pixels(xs, ys, H, W):
     for chunk in np.split(np.arange(len(face)), bounds):
         span, x, _ = _box_pixels(x0[chunk], y[chunk], x1[chunk], y[chunk])
         f, yy = face[chunk][span], y[chunk][span]
-        yield f, yy * W + x, (A[:, f] * x + B[:, f] * yy + C[:, f]).T
+        a, b, c = (np.take(coef, f, axis=1) for coef in (A, B, C))
+        yield f, yy * W + x, (a * x + b * yy + c).T
 
 
 def _drawable(vertices_cam, faces, K):
@@ -154,7 +157,7 @@ def _drawable(vertices_cam, faces, K):
     xs, ys = _corners(project(v, np.asarray(K, np.float64)), corners)
     area2, visible = _face_tests(xs, ys, v[:, 2], corners)
     keep = np.flatnonzero(visible & (np.abs(area2) > 1e-12))
-    return v, keep, xs[:, keep], ys[:, keep]
+    return v, keep, np.take(xs, keep, axis=1), np.take(ys, keep, axis=1)
 
 
 def rasterize_faces(vertices_cam, faces, K, H, W):
@@ -264,22 +267,26 @@ class ContourRasterizer:
         area2, visible = _face_tests(xs, ys, vertices_cam[:, 2].detach().numpy(), self.corners)
         positive = area2 > 1e-12
         drawn = visible & positive
-        covered = _coverage(xs[:, drawn], ys[:, drawn], H, W)
+        covered = _coverage(np.compress(drawn, xs, axis=1), np.compress(drawn, ys, axis=1), H, W)
         outline = self.edges[self._outline(uv, positive, visible, covered, H, W)]
-        e, x, y = _box_pixels(*_pixel_boxes(*_corners(uv, outline.T), H, W, 3.0 * self.sigma))
-        pix, p = y * W + x, torch.from_numpy(np.stack([x, y], axis=1).astype(np.float64))
-        with torch.no_grad():  # nearest outline edge per pixel
-            dist = _segment_distance(p, torch.from_numpy(uv[outline[e]])).numpy()
-            dmin = torch.full((H * W,), self._FAR, dtype=torch.float64)
-            dmin = dmin.scatter_reduce(0, torch.from_numpy(pix), torch.from_numpy(dist), "amin").numpy()
-        win = np.flatnonzero(dist <= dmin[pix])
-        win = win[np.unique(pix[win], return_index=True)[1]]
-        ends = torch.from_numpy(outline[e[win]])
-        seg = project(vertices_cam[ends.reshape(-1)], K).view(-1, 2, 2)
-        d = _segment_distance(p[win].to(seg.dtype), seg)
-        D = torch.full((H * W,), self._FAR, dtype=seg.dtype).index_put((torch.from_numpy(pix[win]),), d)
+        pix, p, ends = self._nearest_edges(uv, outline, H, W)
+        seg = project(vertices_cam[torch.from_numpy(ends.reshape(-1))], K).view(-1, 2, 2)
+        d = _segment_distance(torch.from_numpy(p).to(seg.dtype), seg)
+        D = torch.full((H * W,), self._FAR, dtype=seg.dtype).index_put((torch.from_numpy(pix),), d)
         sil = torch.sigmoid(torch.where(torch.from_numpy(covered), D, -D) / self.sigma)
         return sil.view(H, W), covered.reshape(H, W)
+
+    def _nearest_edges(self, uv, outline, H, W):
+        """For each pixel within ``3 sigma`` of an outline edge (E, 2): its flat index (N,), centre
+        (N, 2) px and the vertex ids (N, 2) of the nearest edge (ties: any one)."""
+        e, x, y = _box_pixels(*_pixel_boxes(*_corners(uv, outline.T), H, W, 3.0 * self.sigma))
+        pix, p = y * W + x, np.stack([x, y], axis=1).astype(np.float64)
+        dist = _segment_distance(torch.from_numpy(p), torch.from_numpy(uv[outline[e]])).numpy()
+        dmin = torch.full((H * W,), self._FAR, dtype=torch.float64)
+        dmin = dmin.scatter_reduce(0, torch.from_numpy(pix), torch.from_numpy(dist), "amin").numpy()
+        win = np.flatnonzero(dist <= dmin[pix])
+        win = win[np.unique(pix[win], return_index=True)[1]]
+        return pix[win], p[win], outline[e[win]]
 
     def _outline(self, uv, positive, visible, covered, H, W):
         """Indices of the outline edges (see the class docstring)."""

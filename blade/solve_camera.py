@@ -20,14 +20,7 @@ import numpy as np
 
 from blade.baselines import cliff_camera, constant_focal_camera, zolly_camera
 from blade.camera import solve_camera
-from blade.metrics import (
-    depth_error,
-    focal_error,
-    part_iou,
-    rasterize_mask,
-    rasterize_parts,
-    translation_xy_error,
-)
+from blade.metrics import depth_error, focal_error, part_iou, rasterize_parts, translation_xy_error
 
 METHODS = {
     "blade": solve_camera,
@@ -68,7 +61,8 @@ def _sample_inputs(sample):
     T = get("T")
     X = get("vertices_world") @ get("R").T + get("t")
     seg = np.asarray(sample["seg"])
-    return dict(key=sample["key"], vertices_rel=X - T, mask=seg > 0, seg=seg, K=get("K"), T=T, tz=float(get("tz")))
+    return dict(key=sample["key"], vertices_rel=X - T, mask=seg > 0, seg=seg, K=get("K"), T=T,
+                tz=float(get("tz")))
 
 
 def _tz_picker(tz_source, seed):
@@ -108,7 +102,8 @@ def solve_dataset(
     :func:`blade.camera.solve_camera`.  Returns :class:`SolveResults`.
     """
     pick_tz = _tz_picker(tz_source, seed)
-    results = SolveResults(tz_source=tz_source if isinstance(tz_source, str) else getattr(tz_source, "__name__", "callable"))
+    source = tz_source if isinstance(tz_source, str) else getattr(tz_source, "__name__", "callable")
+    results = SolveResults(tz_source=source)
     for i, sample in enumerate(samples):
         inp = _sample_inputs(sample)
         tz = pick_tz(i, sample, inp)
@@ -117,16 +112,16 @@ def solve_dataset(
             start = time.perf_counter()
             sol = METHODS[name](inp["vertices_rel"], faces, inp["mask"], tz, **kwargs)
             seconds = time.perf_counter() - start
-            results.rows.append(_score(inp, sol, name, seconds, faces, vertex_part, n_parts))
+            H, W = inp["mask"].shape
+            parts = rasterize_parts(inp["vertices_rel"] + sol.T, faces, sol.K, H, W, vertex_part)
+            results.rows.append(_score(inp, sol, parts, name, seconds, n_parts))
             if name == "blade" and len(results.overlays) < n_overlays:
-                sil = rasterize_mask(inp["vertices_rel"] + sol.T, faces, sol.K, *inp["mask"].shape)
-                results.overlays.append(dict(key=inp["key"], mask=inp["mask"], silhouette=sil))
+                results.overlays.append(dict(key=inp["key"], mask=inp["mask"], silhouette=parts > 0))
     return results
 
 
-def _score(inp, sol, method, seconds, faces, vertex_part, n_parts):
-    H, W = inp["mask"].shape
-    parts = rasterize_parts(inp["vertices_rel"] + sol.T, faces, sol.K, H, W, vertex_part)
+def _score(inp, sol, parts, method, seconds, n_parts):
+    """One result row: ``sol`` against the sample's labels; parts: its rendered part map."""
     return {
         "key": inp["key"],
         "method": method,
@@ -146,10 +141,9 @@ def summarize(results):
     summary = {}
     for method in dict.fromkeys(r["method"] for r in results.rows):
         rows = [r for r in results.rows if r["method"] == method]
-        summary[method] = {
-            m: {"mean": float(np.mean([r[m] for r in rows])), "median": float(np.median([r[m] for r in rows]))}
-            for m in METRICS
-        }
+        values = {m: [r[m] for r in rows] for m in METRICS}
+        summary[method] = {m: dict(mean=float(np.mean(v)), median=float(np.median(v)))
+                           for m, v in values.items()}
     return summary
 
 
@@ -163,7 +157,8 @@ def write_report(results, out_dir):
     summary = summarize(results)
     n = len({r["key"] for r in results.rows})
     paths = [out / "camera_report.json", out / "camera_report.md"]
-    paths[0].write_text(json.dumps(dict(tz_source=results.tz_source, n_samples=n, summary=summary, rows=results.rows), indent=1))
+    report = dict(tz_source=results.tz_source, n_samples=n, summary=summary, rows=results.rows)
+    paths[0].write_text(json.dumps(report, indent=1))
     head = "| method | " + " | ".join(f"{m} mean | {m} median" for m in METRICS) + " |"
     lines = [
         f"# Camera solving ({n} samples, Tz from `{results.tz_source}`)",

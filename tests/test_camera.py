@@ -86,7 +86,8 @@ def test_keypoint_initialisation_is_exact(body):
     joints = V[:: len(V) // 12]
     keypoints = project(joints + T, intrinsics(f, image_centre(H, W)))
     keypoints[0] = np.nan  # a missing keypoint is ignored
-    sol = solve_camera(V, F, _render(V, F, f, T), T[2], keypoints_2d=keypoints, joints_rel=joints, schedule=())
+    mask = _render(V, F, f, T)
+    sol = solve_camera(V, F, mask, T[2], keypoints_2d=keypoints, joints_rel=joints, schedule=())
     assert sol.f_px == pytest.approx(f, rel=1e-9) and np.allclose(sol.T, T, atol=1e-9)
 
 
@@ -123,7 +124,8 @@ def _sample(key, V, F, part, f, T):
 
 def test_solve_dataset_and_report(body, tmp_path):
     V, F, part = body
-    samples = [_sample("a", V, F, part, 70.0, [0.05, -0.04, 0.9]), _sample("b", V, F, part, 150.0, [0.0, 0.1, 2.0])]
+    samples = [_sample("a", V, F, part, 70.0, [0.05, -0.04, 0.9]),
+               _sample("b", V, F, part, 150.0, [0.0, 0.1, 2.0])]
     results = solve_dataset(samples, F, part, tz_source="noisy:0.05", n_parts=6)
     summary = summarize(results)
     assert set(summary) == {"blade", "f5000", "zolly", "cliff"}
@@ -136,6 +138,8 @@ def test_solve_dataset_and_report(body, tmp_path):
     assert "| blade |" in paths[1].read_text()
     exact = solve_dataset(samples[:1], F, part, tz_source="gt", methods=("zolly",), n_parts=6)
     assert exact.rows[0]["E_Tz"] == 0.0
+    given = solve_dataset(samples[:1], F, part, tz_source=lambda sample: 1.0, methods=("zolly",), n_parts=6)
+    assert given.rows[0]["E_Tz"] == pytest.approx(0.1)
 
 
 def test_sample_inputs_reads_sample_labels():

@@ -26,8 +26,10 @@ def mesh_depth(labels, faces):
     width, height = labels.image_size
     face_id, bary = rasterize_faces(vertices, faces, labels.K, height, width)
     inv_z = 1.0 / vertices[faces[np.maximum(face_id, 0)], 2]
-    depth = 1.0 / (bary * inv_z).sum(axis=-1)
-    return np.where(face_id >= 0, depth, 0.0), face_id >= 0
+    covered = face_id >= 0
+    depth = np.zeros(face_id.shape)
+    depth[covered] = 1.0 / (bary * inv_z).sum(axis=-1)[covered]
+    return depth, covered
 
 
 def test_mask_and_depth_match_projected_label_mesh(tiny_dataset):

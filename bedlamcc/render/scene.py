@@ -41,6 +41,7 @@ def _configure_cycles(scene: bpy.types.Scene, cfg: RenderConfig) -> str:
     scene.render.resolution_percentage = 100
     scene.cycles.samples = cfg.samples
     scene.cycles.use_adaptive_sampling = False
+    scene.render.use_persistent_data = True  # keep Cycles data between renders of a worker
     scene.cycles.use_denoising = cfg.denoise
     scene.cycles.max_bounces = cfg.max_bounces
     scene.cycles.caustics_reflective = scene.cycles.caustics_refractive = False
@@ -80,6 +81,8 @@ def select_device(scene: bpy.types.Scene, wanted: str) -> str:
 
 def _make_world(scene: bpy.types.Scene):
     world = bpy.data.worlds.new("sky")
+    world.cycles.sampling_method = "MANUAL"  # a small importance map: rebuilt per sample
+    world.cycles.sample_map_resolution = 256
     scene.world = world
     tree = world.node_tree
     tree.nodes.clear()
