@@ -13,7 +13,6 @@ import multiprocessing
 import queue
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -134,24 +133,32 @@ def _init_worker(progress_queue) -> None:
     _PROGRESS = progress_queue
 
 
+def _run_shard_args(args: tuple) -> dict:
+    return _run_shard(*args)
+
+
 def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], workers: int,
               show_progress: bool) -> list[dict]:
-    """Render ``pending`` shards on ``workers`` spawned processes, with a progress bar."""
+    """Render ``pending`` shards on ``workers`` spawned processes, with a progress bar.
+
+    A failing shard stops the run: the pool is terminated (other shards' partial files are
+    left for the next run to clear) and the worker's error is raised here."""
     context = multiprocessing.get_context("spawn")
     progress_queue = context.Queue()
     tasks_per_child = max(1, cfg.render.restart_every // cfg.shard_size)
-    total = sum(p.count for p in pending)
+    jobs = [(config_record(cfg), str(out_dir), plan) for plan in pending]
     records: list[dict] = []
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker,
-                             initargs=(progress_queue,), max_tasks_per_child=tasks_per_child) as pool, \
-            tqdm(total=total, unit="sample", disable=not show_progress, smoothing=0.1) as bar:
-        futures = {pool.submit(_run_shard, config_record(cfg), str(out_dir), plan) for plan in pending}
-        while futures:
-            done, futures = wait(futures, timeout=0.5, return_when=FIRST_COMPLETED)
+    with context.Pool(workers, initializer=_init_worker, initargs=(progress_queue,),
+                      maxtasksperchild=tasks_per_child) as pool, \
+            tqdm(total=sum(p.count for p in pending), unit="sample", disable=not show_progress,
+                 smoothing=0.1) as bar:
+        results = pool.imap_unordered(_run_shard_args, jobs)
+        while len(records) < len(jobs):
+            try:
+                records.append(results.next(timeout=0.5))
+            except multiprocessing.TimeoutError:
+                pass
             _drain(progress_queue, bar)
-            for future in done:
-                records.append(future.result())
-        _drain(progress_queue, bar)
     return records
 
 

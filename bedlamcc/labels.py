@@ -37,7 +37,9 @@ class CameraLabels:
     the aimed bone and the aim point before noise (m); aim_noise: noise added (m).
     target_bone_drawn: the bone drawn; target_bone differs when the aim had to move down the
     spine to keep the pelvis in front of the camera.
-    focal_jitter: f / f_dolly. azimuth_retries: 137.5° turns taken to clear the body.
+    focal_jitter: f / f_dolly. azimuth_retries: placement retries taken to clear the body
+    (each turns the azimuth by 137.5° and raises the camera; after 16 the distance grows, so
+    ``distance`` is the radius used, 0 retries meaning exactly the drawn camera).
     """
 
     K: list[list[float]]

@@ -230,7 +230,10 @@ def iter_samples(dataset_dir: Path, split: str | None = None) -> Iterator[dict]:
 
 def load_topology(dataset_dir: Path) -> dict[str, np.ndarray]:
     """faces (F,3) int32, vertex_part (V,) uint8, joint_names (22,) of the dataset's body model."""
-    with np.load(Path(dataset_dir) / "topology.npz", allow_pickle=False) as npz:
+    path = Path(dataset_dir) / "topology.npz"
+    if not path.is_file():
+        raise ShardError(f"{path} not found: is {dataset_dir} a bedlamcc dataset folder?")
+    with np.load(path, allow_pickle=False) as npz:
         return {name: npz[name] for name in npz.files}
 
 

@@ -31,7 +31,9 @@ from bedlamcc.sampling import (
 from bedlamcc.shards import sample_key
 
 GOLDEN_ANGLE_DEG = 137.50776405
-MAX_AZIMUTH_RETRIES = 16
+AZIMUTH_TURNS = 16          # turns at the drawn distance, rising towards the top of the sphere
+DISTANCE_STEPS = 8          # then the distance grows by DISTANCE_GROWTH per further turn
+DISTANCE_GROWTH = 1.15
 
 
 @dataclass
@@ -115,25 +117,30 @@ class CameraPose:
 
 def camera_candidate(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, turn: int,
                      bone: str | None = None) -> CameraLabels:
-    """The camera for one azimuth turn (turn k adds k golden angles to the drawn azimuth),
-    aimed at ``bone`` (default: the drawn target bone)."""
+    """The camera of placement try ``turn``, aimed at ``bone`` (default: the drawn bone).
+
+    Try k adds k golden angles to the drawn azimuth and moves the polar draw linearly towards
+    the top of its range (k = AZIMUTH_TURNS reaches it); beyond AZIMUTH_TURNS the distance
+    grows by DISTANCE_GROWTH per try. Try 0 is the drawn camera."""
     bone = bone or draw.target_bone
     cam = cfg.camera
+    distance = draw.distance * DISTANCE_GROWTH ** max(0, turn - AZIMUTH_TURNS + 1)
+    polar_unit = draw.polar_unit * max(0.0, 1.0 - turn / AZIMUTH_TURNS)
     joints = {name: mesh.joints[i].astype(float) for i, name in enumerate(JOINT_NAMES)}
     pelvis = joints["pelvis"]
     azimuth_deg = (draw.azimuth_deg + turn * GOLDEN_ANGLE_DEG) % 360.0
-    max_polar = max_polar_above_ground(pelvis[2], draw.distance, cam.min_height)
-    polar = polar_from_unit(draw.polar_unit, tuple(np.radians(cam.polar_deg)), max_polar)
-    location = pelvis + sphere_offset(draw.distance, np.radians(azimuth_deg), polar)
+    max_polar = max_polar_above_ground(pelvis[2], distance, cam.min_height)
+    polar = polar_from_unit(polar_unit, tuple(np.radians(cam.polar_deg)), max_polar)
+    location = pelvis + sphere_offset(distance, np.radians(azimuth_deg), polar)
     target = joints[bone] + np.array([0.0, 0.0, cam.target.offset_z])
-    noise = aim_noise_vector(np.asarray(draw.noise_unit), cam.target.noise, draw.distance)
+    noise = aim_noise_vector(np.asarray(draw.noise_unit), cam.target.noise, distance)
     rotation = look_at(location, target + noise)
     width, height = cfg.render.resolution
     K = intrinsics(draw.f_mm, cam.sensor_mm, width, height)
     return CameraLabels(
         K=K.tolist(), R=rotation.tolist(), t=(-rotation @ location).tolist(),
         location=location.tolist(), f_px=float(K[0, 0]), f_mm=draw.f_mm,
-        sensor_mm=cam.sensor_mm, distance=draw.distance, azimuth_deg=float(azimuth_deg),
+        sensor_mm=cam.sensor_mm, distance=float(distance), azimuth_deg=float(azimuth_deg),
         polar_deg=float(np.degrees(polar)), target_bone=bone, target_bone_drawn=draw.target_bone,
         target_world=target.tolist(), aim_noise=noise.tolist(),
         focal_jitter=draw.focal_jitter, azimuth_retries=turn)
@@ -145,16 +152,16 @@ def bones_towards_pelvis(bone: str) -> list[str]:
 
 
 def place_camera(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, clearance) -> CameraPose:
-    """Place the camera: turn its azimuth by golden angles until it clears the body, and aim at
+    """Place the camera: retry (``camera_candidate``'s tries) until it clears the body, and aim at
     the next bone down the spine when the drawn one would put the pelvis less than
     ``camera.min_pelvis_depth`` in front of the camera (at 0.3 m, looking at the head can
     leave the pelvis behind the camera; the aim falls back towards the pelvis, which always works).
 
     ``clearance(point) -> metres`` is the signed distance from a point to the skin (negative
-    inside). Raises RuntimeError when no turn gives ``camera.min_clearance``.
+    inside). Raises RuntimeError when no try gives ``camera.min_clearance``.
     """
     pelvis = mesh.joints[JOINT_NAMES.index("pelvis")].astype(float)
-    for turn in range(MAX_AZIMUTH_RETRIES):
+    for turn in range(AZIMUTH_TURNS + DISTANCE_STEPS):
         for bone in bones_towards_pelvis(draw.target_bone):
             labels = camera_candidate(cfg, draw, mesh, turn, bone)
             T = np.asarray(labels.R) @ pelvis + np.asarray(labels.t)
@@ -162,8 +169,8 @@ def place_camera(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, clearance
                 break
         if clearance(np.asarray(labels.location)) >= cfg.camera.min_clearance:
             return CameraPose(labels, T)
-    raise RuntimeError(f"no camera position {draw.distance:.2f} m from the pelvis clears the "
-                       f"body by {cfg.camera.min_clearance} m after {MAX_AZIMUTH_RETRIES} turns")
+    raise RuntimeError(f"no camera position from {draw.distance:.2f} m to {labels.distance:.2f} m "
+                       f"from the pelvis clears the body by {cfg.camera.min_clearance} m")
 
 
 def spec_to_dict(spec: SampleSpec) -> dict:

@@ -30,10 +30,10 @@ def tz_source_of(text: str):
 
 def run_solve_camera(args: argparse.Namespace) -> int:
     data = Path(args.data)
+    tz_source = tz_source_of(args.tz)
     topology = load_topology(data)
     samples = itertools.islice(iter_samples(data, args.split), args.limit)
-    results = solve_dataset(samples, topology["faces"], topology["vertex_part"],
-                            tz_source=tz_source_of(args.tz))
+    results = solve_dataset(samples, topology["faces"], topology["vertex_part"], tz_source=tz_source)
     label = args.tz.replace(":", "").replace("/", "_") if not Path(args.tz).is_file() else "checkpoint"
     out = Path(args.out) if args.out else data / f"camera-{args.split}-{label}"
     paths = write_report(results, out)

@@ -132,3 +132,18 @@ def test_pelvis_stays_in_front_when_aiming_at_the_head_up_close():
     assert min(p.tz for p in poses) >= cfg.camera.min_pelvis_depth
     moved = [p.labels.target_bone for p in poses if p.labels.target_bone != "head"]
     assert 0 < len(moved) < len(poses)  # the fallback is used, and only where needed
+
+
+def test_a_camera_boxed_in_at_its_distance_moves_out(paper):
+    body = StandingBody()
+    draw = draw_camera(paper, 0, 0)
+    pelvis = body.joints[0]
+
+    radius = draw.distance + 0.3
+
+    def inside_a_ball(point):  # as if the body filled a ball around the pelvis
+        return np.linalg.norm(point - pelvis) - radius
+
+    pose = place_camera(paper, draw, body, inside_a_ball)
+    assert pose.labels.distance >= radius + paper.camera.min_clearance
+    assert pose.labels.azimuth_retries >= 16

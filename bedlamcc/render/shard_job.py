@@ -73,7 +73,10 @@ def render_shard(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None) -
     render_seconds = 0.0
     try:
         for index in range(plan.first, plan.first + plan.count):
-            key, files, split, seconds = render_sample(cfg, index, state)
+            try:
+                key, files, split, seconds = render_sample(cfg, index, state)
+            except Exception as error:
+                raise RuntimeError(f"{plan.name}, sample {index}: {error}") from error
             writer.write(key, files, split)
             render_seconds += seconds
             if progress is not None:
