@@ -97,7 +97,6 @@ def distribution_tests(cfg: DatasetConfig, rows: list[dict]) -> dict:
         bone_fractions = {b: 1.0 / len(camera.target.bones) for b in camera.target.bones}
     tests = {
         "distance": ks_row(distance, reference["distance"]),
-        "tz": ks_row(column(lambda r: r["tz"]), reference["distance"]),
         "f_mm": ks_row(column(lambda r: r["camera"]["f_mm"]), reference["f_mm"]),
         "focal_jitter": ks_row(column(lambda r: r["camera"]["focal_jitter"]), uniform_cdf(*camera.focal.jitter)),
         "azimuth": ks_row(column(lambda r: (r["camera"]["azimuth_deg"] - r["camera"]["azimuth_retries"]
@@ -178,6 +177,9 @@ def dataset_stats(dataset_dir: Path, out_dir: Path) -> StatsResult:
         "summary": {name: _summary([v(r) for r in rows]) for name, v in (
             ("tz", lambda r: r["tz"]), ("f_mm", lambda r: r["camera"]["f_mm"]),
             ("f_px", lambda r: r["camera"]["f_px"]), ("polar_deg", lambda r: r["camera"]["polar_deg"]))},
+        # Tz is not drawn: it equals the distance only when the camera aims at the pelvis, so
+        # its gap to the distance distribution is reported, never flagged.
+        "tz_vs_distance": ks_row([r["tz"] for r in rows], reference_draws(cfg)["distance"]),
         "hdri_counts": dict(Counter(r["lighting"]["hdri"] for r in rows)),
         "target_bone_counts": dict(Counter(r["camera"]["target_bone"] for r in rows)),
     }

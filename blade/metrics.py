@@ -123,8 +123,8 @@ def part_iou(pred, gt, n_parts=24):
     are averaged with equal weight (parts absent from both maps are skipped; background is never
     scored).  P-mIoU is the mean of this value over samples.
     """
-    pred = torch.as_tensor(pred, dtype=torch.int64).flatten(1)
-    gt = torch.as_tensor(gt, dtype=torch.int64).flatten(1)
+    pred = torch.as_tensor(np.array(pred, dtype=np.int64)).flatten(1)  # copies read-only inputs
+    gt = torch.as_tensor(np.array(gt, dtype=np.int64)).flatten(1)
     B, n = len(pred), n_parts + 1
     offset = n * torch.arange(B)[:, None]
 
