@@ -12,6 +12,7 @@ The hard mask rasterisers used to score cameras (:func:`rasterize_mask`,
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 from blade.rasterize import rasterize_mask, rasterize_parts
