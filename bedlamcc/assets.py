@@ -11,6 +11,7 @@ import importlib.util
 from pathlib import Path
 
 HDRI_SUFFIXES = (".hdr", ".exr")
+TEXTURE_SUFFIXES = (".png", ".jpg", ".jpeg", ".exr", ".tif", ".tiff")
 
 
 def builtin_hdri_dir() -> Path:
@@ -34,4 +35,18 @@ def list_hdris(hdri_dir: Path | None) -> dict[str, Path]:
     files = sorted(p for p in folder.iterdir() if p.suffix.lower() in HDRI_SUFFIXES)
     if not files:
         raise FileNotFoundError(f"lighting.hdri_dir {folder} holds no .hdr or .exr files")
+    return {p.stem: p for p in files}
+
+
+def list_textures(texture_dir: Path | None) -> dict[str, Path]:
+    """Skin texture name -> image file (UV albedo maps in the body model's UV layout);
+    empty when ``texture_dir`` is None."""
+    if texture_dir is None:
+        return {}
+    folder = Path(texture_dir)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"appearance.texture_dir {folder} is not a folder")
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in TEXTURE_SUFFIXES)
+    if not files:
+        raise FileNotFoundError(f"appearance.texture_dir {folder} holds no images ({', '.join(TEXTURE_SUFFIXES)})")
     return {p.stem: p for p in files}

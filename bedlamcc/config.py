@@ -158,7 +158,10 @@ class AppearanceConfig(Strict):
     clothing_probability: float = Field(0.9, ge=0.0, le=1.0)
     shorts_probability: float = Field(0.3, ge=0.0, le=1.0)
     pattern_probability: float = Field(0.4, ge=0.0, le=1.0)
-    texture_dir: Path | None = None
+    texture_dir: Path | None = Field(None, description="folder of skin albedo images in the body "
+                                     "model's UV layout (Anny); each is tinted by the skin tone")
+    texture_probability: float = Field(1.0, ge=0.0, le=1.0,
+                                       description="share of bodies given a texture_dir image")
 
 
 class RenderConfig(Strict):

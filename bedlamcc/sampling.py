@@ -147,11 +147,16 @@ def sun_direction(yaw_deg: float, pitch_deg: float) -> np.ndarray:
     return np.array([np.cos(pitch) * np.cos(yaw), np.cos(pitch) * np.sin(yaw), np.sin(pitch)])
 
 
-def sample_appearance(rng: np.random.Generator, cfg: AppearanceConfig) -> dict:
-    """Skin tone and clothing choices; colours are linear RGB in [0, 1]."""
+def sample_appearance(rng: np.random.Generator, cfg: AppearanceConfig,
+                      texture_names: list[str] = ()) -> dict:
+    """Skin tone, skin texture (a name from texture_dir, or None) and clothing choices;
+    colours are linear RGB in [0, 1]."""
     melanin = float(rng.beta(2.0, 2.0))
     clothed = bool(rng.random() < cfg.clothing_probability)
+    texture_draw = rng.random(2)
+    textured = bool(texture_names) and texture_draw[0] < cfg.texture_probability
     return {
+        "skin_texture": texture_names[int(texture_draw[1] * len(texture_names))] if textured else None,
         "skin_melanin": melanin,
         "skin_color": skin_color(melanin),
         "clothed": clothed,

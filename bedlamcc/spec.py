@@ -85,7 +85,8 @@ def draw_camera(cfg: DatasetConfig, seed: int, index: int) -> CameraDraw:
                       [float(v) for v in noise_unit], float(f_mm), float(jitter))
 
 
-def make_spec(cfg: DatasetConfig, index: int, body_model, hdri_names: list[str]) -> SampleSpec:
+def make_spec(cfg: DatasetConfig, index: int, body_model, hdri_names: list[str],
+              texture_names: list[str] = ()) -> SampleSpec:
     """Draw sample ``index`` of the dataset ``cfg`` (identical however the work is divided)."""
     seed = cfg.seed
     split = sample_split(rng_for(seed, index, "split"), cfg.splits)
@@ -98,7 +99,8 @@ def make_spec(cfg: DatasetConfig, index: int, body_model, hdri_names: list[str])
         body=body_model.sample_body(rng_for(seed, index, "body")),
         camera=draw_camera(cfg, seed, index),
         lighting=sample_lighting(rng_for(seed, index, "lighting"), cfg.lighting, hdris),
-        appearance=sample_appearance(rng_for(seed, index, "appearance"), cfg.appearance),
+        appearance=sample_appearance(rng_for(seed, index, "appearance"), cfg.appearance,
+                                     list(texture_names)),
         render_seed=int(rng_for(seed, index, "render").integers(2**31 - 1)),
     )
 

@@ -95,3 +95,18 @@ def test_resume_with_another_config_refuses(tiny_dataset, tmp_path):
                             capture_output=True, text=True)
     assert result.returncode == 2
     assert "render.samples: 4 -> 8" in result.stderr
+
+
+def test_skin_textures_from_texture_dir(tmp_path):
+    from PIL import Image
+
+    textures = tmp_path / "textures"
+    textures.mkdir()
+    Image.new("RGB", (64, 64), (0, 255, 0)).save(textures / "green.png")
+    cfg = load_config("quickstart", TINY + ["num_samples=1", "shard_size=1", "appearance.clothing_probability=0",
+                                            f"appearance.texture_dir={textures}"])
+    generate(cfg, tmp_path / "d", show_progress=False)
+    sample = next(iter_samples(tmp_path / "d"))
+    assert sample["labels"].appearance["skin_texture"] == "green"
+    body = sample["rgb"][sample["seg"] > 0].astype(float)
+    assert body[:, 1].mean() > 2.0 * body[:, 0].mean()  # the green texture tints the skin

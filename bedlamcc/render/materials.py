@@ -23,13 +23,15 @@ def _link(tree, from_socket, to_socket) -> None:
 
 
 def _garment_group(name: str) -> bpy.types.NodeTree:
-    """Group: two colours mixed by a pattern (0 plain, 1 stripes, 2 checker, 3 noise) ->
-    Principled BSDF. Inputs: Color A, Color B, Pattern, Scale, Roughness, Subsurface."""
+    """Group: two colours mixed by a pattern (0 plain, 1 stripes, 2 checker, 3 noise), then
+    optionally multiplied by an image on the mesh UVs (Texture = 1; node "texture") ->
+    Principled BSDF. Inputs: Color A, Color B, Pattern, Scale, Roughness, Subsurface, Texture."""
     tree = bpy.data.node_groups.new(name, "ShaderNodeTree")
     tree.interface.new_socket("Shader", in_out="OUTPUT", socket_type="NodeSocketShader")
     for socket, kind in (("Color A", "NodeSocketColor"), ("Color B", "NodeSocketColor"),
                          ("Pattern", "NodeSocketFloat"), ("Scale", "NodeSocketFloat"),
-                         ("Roughness", "NodeSocketFloat"), ("Subsurface", "NodeSocketFloat")):
+                         ("Roughness", "NodeSocketFloat"), ("Subsurface", "NodeSocketFloat"),
+                         ("Texture", "NodeSocketFloat")):
         tree.interface.new_socket(socket, in_out="INPUT", socket_type=kind)
     nodes = tree.nodes
     inputs, output = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
@@ -40,13 +42,33 @@ def _garment_group(name: str) -> bpy.types.NodeTree:
     _link(tree, factor, mix.inputs["Factor"])
     _link(tree, inputs.outputs["Color A"], mix.inputs["A"])
     _link(tree, inputs.outputs["Color B"], mix.inputs["B"])
+    tinted = _textured(tree, inputs, coords, mix.outputs["Result"])
     bsdf = nodes.new("ShaderNodeBsdfPrincipled")
-    _link(tree, mix.outputs["Result"], bsdf.inputs["Base Color"])
+    _link(tree, tinted, bsdf.inputs["Base Color"])
     _link(tree, inputs.outputs["Roughness"], bsdf.inputs["Roughness"])
     _link(tree, inputs.outputs["Subsurface"], bsdf.inputs["Subsurface Weight"])
     bsdf.inputs["Subsurface Radius"].default_value = (0.01, 0.004, 0.002)
     _link(tree, bsdf.outputs["BSDF"], output.inputs["Shader"])
     return tree
+
+
+def _textured(tree, inputs, coords, color):
+    """color × (image on UVs) where input Texture is 1, color where it is 0."""
+    nodes = tree.nodes
+    image = nodes.new("ShaderNodeTexImage")
+    image.name = "texture"
+    _link(tree, coords.outputs["UV"], image.inputs["Vector"])
+    product = nodes.new("ShaderNodeMix")
+    product.data_type, product.blend_type = "RGBA", "MULTIPLY"
+    product.inputs["Factor"].default_value = 1.0
+    _link(tree, color, product.inputs["A"])
+    _link(tree, image.outputs["Color"], product.inputs["B"])
+    choice = nodes.new("ShaderNodeMix")
+    choice.data_type = "RGBA"
+    _link(tree, inputs.outputs["Texture"], choice.inputs["Factor"])
+    _link(tree, color, choice.inputs["A"])
+    _link(tree, product.outputs["Result"], choice.inputs["B"])
+    return choice.outputs["Result"]
 
 
 def _pattern_factor(tree, inputs, coords):
@@ -111,14 +133,15 @@ def garment_of_part(part: str, appearance: dict) -> str:
 
 def garment_settings(appearance: dict) -> dict[str, dict]:
     """Group-node input values of each garment for this appearance (linear RGB colours)."""
-    def garment(color, pattern, roughness, subsurface=0.0, second=None):
+    def garment(color, pattern, roughness, subsurface=0.0, second=None, texture=0.0):
         return {"Color A": (*color, 1.0), "Color B": (*(second or [0.35 * c for c in color]), 1.0),
                 "Pattern": PATTERNS[pattern], "Scale": appearance["pattern_scale"],
-                "Roughness": roughness, "Subsurface": subsurface}
+                "Roughness": roughness, "Subsurface": subsurface, "Texture": texture}
 
     skin = appearance["skin_color"]
+    skin_texture = 1.0 if appearance.get("skin_texture") else 0.0
     return {
-        "skin": garment(skin, "plain", 0.5, subsurface=0.05, second=skin),
+        "skin": garment(skin, "plain", 0.5, subsurface=0.05, second=skin, texture=skin_texture),
         "top": garment(appearance["top_color"], appearance["top_pattern"], appearance["roughness"]),
         "bottom": garment(appearance["bottom_color"], appearance["bottom_pattern"],
                           appearance["roughness"]),

@@ -13,7 +13,7 @@ def save_base_scene(cfg: DatasetConfig, out: Path) -> None:
     """The scene as the renderer sets it up for sample 0 (body, camera, lights, materials)."""
     state = process_state(cfg)
     body_model, renderer = state["body_model"], state["renderer"]
-    spec = make_spec(cfg, 0, body_model, sorted(state["hdris"]))
+    spec = make_spec(cfg, 0, body_model, sorted(state["hdris"]), sorted(state["textures"]))
     mesh = body_model.mesh(spec.body)
     pose = place_camera(cfg, spec.camera, mesh, lambda point: 1.0)
     renderer.set_body(mesh.vertices)

@@ -116,10 +116,13 @@ def _make_ground(scene: bpy.types.Scene) -> bpy.types.Object:
 
 
 def _make_body(scene, vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray,
-               part_names: tuple[str, ...]):
-    """The body mesh with the label topology; material slot = part id, smooth shading."""
+               part_names: tuple[str, ...], uv: np.ndarray | None):
+    """The body mesh with the label topology; material slot = part id, smooth shading,
+    face-corner UVs (F, 3, 2) when the model has them."""
     mesh = bpy.data.meshes.new("body")
     mesh.from_pydata(vertices.tolist(), [], faces.tolist())
+    if uv is not None:
+        mesh.uv_layers.new(name="UVMap").data.foreach_set("uv", np.asarray(uv, np.float32).ravel())
     materials = build_part_materials(mesh, part_names)
     mesh.polygons.foreach_set("material_index", face_part.astype(np.int32))
     mesh.polygons.foreach_set("use_smooth", np.ones(len(faces), dtype=bool))
@@ -130,7 +133,8 @@ def _make_body(scene, vertices: np.ndarray, faces: np.ndarray, face_part: np.nda
 
 
 def build_base_scene(cfg: RenderConfig, vertices: np.ndarray, faces: np.ndarray,
-                     face_part: np.ndarray, part_names: tuple[str, ...]) -> SceneHandles:
+                     face_part: np.ndarray, part_names: tuple[str, ...],
+                     uv: np.ndarray | None = None) -> SceneHandles:
     """Reset Blender to an empty scene and build the base scene around a rest-pose body."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
@@ -144,7 +148,7 @@ def build_base_scene(cfg: RenderConfig, vertices: np.ndarray, faces: np.ndarray,
     sun = _make_object(scene, "sun", bpy.data.lights.new("sun", "SUN"))
     sun.data.angle = np.radians(1.0)
     _make_ground(scene)
-    body, materials = _make_body(scene, vertices, faces, face_part, part_names)
+    body, materials = _make_body(scene, vertices, faces, face_part, part_names, uv)
     return SceneHandles(scene, body, camera, sun, environment, mapping, background, materials, device)
 
 

@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 
 from bedlamcc.annotate import make_labels
-from bedlamcc.assets import list_hdris
+from bedlamcc.assets import list_hdris, list_textures
 from bedlamcc.bodies import PART_NAMES, make_body_model
 from bedlamcc.bodies.mesh import camera_clearance
-from bedlamcc.config import DatasetConfig
+from bedlamcc.config import ConfigError, DatasetConfig
 from bedlamcc.render.worker import BlenderRenderer
 from bedlamcc.shards import ShardPlan, ShardWriter, encode_sample
 from bedlamcc.spec import make_spec, place_camera
@@ -42,18 +42,22 @@ def process_state(cfg: DatasetConfig) -> dict:
     if not _STATE:
         body_model = make_body_model(cfg.body)
         hdris = list_hdris(cfg.lighting.hdri_dir)
+        textures = list_textures(cfg.appearance.texture_dir)
+        if textures and body_model.uv is None:
+            raise ConfigError(f"appearance.texture_dir needs a body model with UVs; "
+                              f"{body_model.name} has none (SMPL-X npz files carry no UV map)")
         rest = body_model.mesh(body_model.sample_body(np.random.default_rng(0)))
         with quiet_stdout():
             renderer = BlenderRenderer(cfg.render, body_model.faces, body_model.vertex_part,
-                                       rest.vertices, PART_NAMES, hdris)
-        _STATE.update(body_model=body_model, hdris=hdris, renderer=renderer)
+                                       rest.vertices, PART_NAMES, hdris, body_model.uv, textures)
+        _STATE.update(body_model=body_model, hdris=hdris, textures=textures, renderer=renderer)
     return _STATE
 
 
 def render_sample(cfg: DatasetConfig, index: int, state: dict) -> tuple[str, dict, str, float]:
     """Key, encoded files, split and Cycles seconds of sample ``index``."""
     body_model, renderer = state["body_model"], state["renderer"]
-    spec = make_spec(cfg, index, body_model, sorted(state["hdris"]))
+    spec = make_spec(cfg, index, body_model, sorted(state["hdris"]), sorted(state["textures"]))
     mesh = body_model.mesh(spec.body)
     pose = place_camera(cfg, spec.camera, mesh,
                         lambda point: camera_clearance(mesh, body_model.faces, point))

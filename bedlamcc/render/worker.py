@@ -40,11 +40,13 @@ class BlenderRenderer:
 
     def __init__(self, cfg: RenderConfig, faces: np.ndarray, vertex_part: np.ndarray,
                  rest_vertices: np.ndarray, part_names: tuple[str, ...],
-                 hdri_paths: dict[str, Path]):
+                 hdri_paths: dict[str, Path], uv: np.ndarray | None = None,
+                 texture_paths: dict[str, Path] | None = None):
         self.part_names = part_names
         self.hdri_paths = hdri_paths
+        self.texture_paths = texture_paths or {}
         self.handles = build_base_scene(cfg, rest_vertices, faces,
-                                        face_parts(faces, vertex_part), part_names)
+                                        face_parts(faces, vertex_part), part_names, uv)
         self._tmp = tempfile.TemporaryDirectory(prefix="bedlamcc-render-")
         self.device = self.handles.device
 
@@ -71,6 +73,10 @@ class BlenderRenderer:
         handles.sun.data.color = lighting["sun_color"]
 
     def set_appearance(self, appearance: dict) -> None:
+        name = appearance.get("skin_texture")
+        if name is not None:
+            image = bpy.data.images.load(str(self.texture_paths[name]), check_existing=True)
+            self.handles.materials["groups"]["skin"].nodes["texture"].image = image
         apply_appearance(self.handles.materials, self.part_names, appearance)
 
     def render(self, vertices: np.ndarray, camera: CameraLabels, lighting: dict,
