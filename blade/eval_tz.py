@@ -1,7 +1,8 @@
 """Evaluation of F^Tz on a held-out split, against the best constant prediction.
 
 Metrics (blade.metrics): E_Tz = |Tz - Tz_gt| (m) and E_1/Tz = |1/Tz - 1/Tz_gt| (1/m), mean and
-median, over all samples and per band of true depth [0.3, 0.6), [0.6, 1.2), [1.2, 3), [3, 10] m.
+median, over all samples and per band of true depth [0.1, 0.3), [0.3, 0.6), [0.6, 1.2), [1.2, 3),
+[3, 10] m.
 Baseline: the constant c minimising mean |c - Tz| / Tz over the train split, i.e. the median of
 the train Tz weighted by 1/Tz. Writes ``tz_eval.json``, ``tz_eval.md``, ``tz_predictions.csv``
 and ``tz_scatter.png`` (predicted vs true Tz, log axes) to the output folder.
@@ -22,7 +23,9 @@ from blade.metrics import depth_error, inverse_depth_error
 from blade.models.tz_net import TzNet, build_tz_net
 from blade.train_config import TrainConfig, validate_train_config
 
-DEPTH_BANDS = ((0.3, 0.6), (0.6, 1.2), (1.2, 3.0), (3.0, 10.0))  # metres; the last includes 10
+# metres; the last includes its top. 0.1-0.3: Tz below the 0.3 m sphere radius, where a close
+# camera aims above the pelvis (the paper's bands start at 0.3 m).
+DEPTH_BANDS = ((0.1, 0.3), (0.3, 0.6), (0.6, 1.2), (1.2, 3.0), (3.0, 10.0))
 METRICS = {"E_Tz": depth_error, "E_1/Tz": inverse_depth_error}
 
 

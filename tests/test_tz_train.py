@@ -163,7 +163,7 @@ def test_eval_reports_bands_and_files(tmp_path):
     ckpt = train_tz("tz-tiny", None, tmp_path / "run", ["steps=1"], source=source)
     report = eval_tz(ckpt, None, "test", tmp_path / "eval", source=source)
     assert report["num_samples"] == 6
-    assert set(report["model"]) == {"all", "0.3-0.6", "0.6-1.2", "1.2-3", "3-10"}
+    assert set(report["model"]) == {"all", "0.1-0.3", "0.3-0.6", "0.6-1.2", "1.2-3", "3-10"}
     assert sum(report["model"][b]["n"] for b in report["model"] if b != "all") == 6
     for name in ("tz_eval.json", "tz_eval.md", "tz_scatter.png", "tz_predictions.csv"):
         assert (tmp_path / "eval" / name).stat().st_size > 0
