@@ -37,7 +37,7 @@ def make_labels(cfg: DatasetConfig, spec: SampleSpec, mesh: BodyMesh, pose: Came
         T=[float(v) for v in pose.T],
         tz=pose.tz,
         bbox=mask_bbox(seg > 0),
-        body=spec.body.to_dict(),
+        body={**spec.body.to_dict(), "identity": spec.identity},
         lighting=spec.lighting,
         appearance=spec.appearance,
         render={"engine": "CYCLES", "samples": cfg.render.samples, "seed": spec.render_seed,

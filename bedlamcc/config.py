@@ -191,12 +191,23 @@ class SplitConfig(Strict):
     test: float = Field(0.1, ge=0.0, le=1.0)
     holdout_hdris: list[str] = Field(default_factory=list,
                                      description="HDRI file stems used only by the test split")
+    holdout_textures: list[str] = Field(default_factory=list,
+                                        description="skin texture stems used only by the test split")
+    holdout_motions: list[str] = Field(default_factory=list,
+                                       description="motion file names used only by the test split")
+    identities: int = Field(0, ge=0, description="size of a fixed pool of body identities "
+                            "(shape and gender) drawn from the seed; 0 = a new body per sample")
+    holdout_identities: int = Field(0, ge=0, description="last N identities of the pool, used "
+                                    "only by the test split")
 
     @model_validator(mode="after")
     def _sums_to_one(self) -> "SplitConfig":
         total = self.train + self.val + self.test
         if abs(total - 1.0) > 1e-6:
             raise ValueError(f"train + val + test must be 1, got {total:g}")
+        if self.holdout_identities and self.holdout_identities >= self.identities:
+            raise ValueError(f"holdout_identities ({self.holdout_identities}) must be smaller "
+                             f"than identities ({self.identities})")
         return self
 
 

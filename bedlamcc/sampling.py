@@ -23,7 +23,8 @@ from bedlamcc.config import (
     TargetConfig,
 )
 
-STREAMS = {"body": 1, "camera": 2, "lighting": 3, "appearance": 4, "split": 5, "render": 6}
+STREAMS = {"body": 1, "camera": 2, "lighting": 3, "appearance": 4, "split": 5, "render": 6,
+           "identity": 7, "identity_pool": 8}
 SPLITS = ("train", "val", "test")
 
 

@@ -6,12 +6,13 @@ so the spec plus the body mesh fix the camera exactly.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
 from bedlamcc.bodies import JOINT_NAMES, SPINE_CHAIN, BodyMesh, BodySample
-from bedlamcc.config import DatasetConfig
+from bedlamcc.config import ConfigError, DatasetConfig
 from bedlamcc.labels import CameraLabels
 from bedlamcc.sampling import (
     aim_noise_vector,
@@ -60,18 +61,53 @@ class SampleSpec:
     dataset_seed: int
     split: str
     body: BodySample
+    identity: int | None
     camera: CameraDraw
     lighting: dict
     appearance: dict
     render_seed: int
 
 
-def hdris_for_split(split: str, hdri_names: list[str], holdout: list[str]) -> list[str]:
-    """Test samples use the held-out HDRIs when any are named; others never see them."""
-    held = [name for name in hdri_names if name in holdout]
+MAX_MOTION_DRAWS = 64
+
+
+def assets_for_split(split: str, names: list[str], holdout: list[str]) -> list[str]:
+    """Test samples use the held-out assets when any are named; others never see them."""
+    held = [name for name in names if name in holdout]
     if split == "test" and held:
         return held
-    return [name for name in hdri_names if name not in holdout]
+    return [name for name in names if name not in holdout]
+
+
+def identity_index(cfg: DatasetConfig, seed: int, index: int, split: str) -> int | None:
+    """Pool identity of sample ``index``: train/val draw from the first
+    ``identities - holdout_identities``, test from the held-out rest (or all if none)."""
+    splits = cfg.splits
+    if splits.identities == 0:
+        return None
+    shared = splits.identities - splits.holdout_identities
+    low, high = (shared, splits.identities) if split == "test" and splits.holdout_identities else (0, shared)
+    return int(rng_for(seed, index, "identity").integers(low, high))
+
+
+def draw_body(cfg: DatasetConfig, seed: int, index: int, split: str, body_model) -> tuple[BodySample, int | None]:
+    """The body of sample ``index`` and its pool identity (None without a pool).
+
+    With ``splits.holdout_motions``, bodies are redrawn (same generator) until their motion
+    file belongs to the sample's side of the hold-out."""
+    rng = rng_for(seed, index, "body")
+    body = body_model.sample_body(rng)
+    holdout, draws = set(cfg.splits.holdout_motions), 1
+    while holdout and body.motion and (Path(body.motion["file"]).name in holdout) != (split == "test"):
+        if draws == MAX_MOTION_DRAWS:
+            raise ConfigError(f"splits.holdout_motions {sorted(holdout)}: no motion file for "
+                              f"the {split} split after {MAX_MOTION_DRAWS} draws")
+        body, draws = body_model.sample_body(rng), draws + 1
+    identity = identity_index(cfg, seed, index, split)
+    if identity is not None:
+        person = body_model.sample_body(rng_for(seed, identity, "identity_pool"))
+        body = replace(body, shape=person.shape, gender=person.gender)
+    return body, identity
 
 
 def draw_camera(cfg: DatasetConfig, seed: int, index: int) -> CameraDraw:
@@ -90,17 +126,19 @@ def make_spec(cfg: DatasetConfig, index: int, body_model, hdri_names: list[str],
     """Draw sample ``index`` of the dataset ``cfg`` (identical however the work is divided)."""
     seed = cfg.seed
     split = sample_split(rng_for(seed, index, "split"), cfg.splits)
-    hdris = hdris_for_split(split, hdri_names, cfg.splits.holdout_hdris)
+    hdris = assets_for_split(split, hdri_names, cfg.splits.holdout_hdris)
+    textures = assets_for_split(split, list(texture_names), cfg.splits.holdout_textures)
+    body, identity = draw_body(cfg, seed, index, split, body_model)
     return SampleSpec(
         index=index,
         key=sample_key(index),
         dataset_seed=seed,
         split=split,
-        body=body_model.sample_body(rng_for(seed, index, "body")),
+        body=body,
+        identity=identity,
         camera=draw_camera(cfg, seed, index),
         lighting=sample_lighting(rng_for(seed, index, "lighting"), cfg.lighting, hdris),
-        appearance=sample_appearance(rng_for(seed, index, "appearance"), cfg.appearance,
-                                     list(texture_names)),
+        appearance=sample_appearance(rng_for(seed, index, "appearance"), cfg.appearance, textures),
         render_seed=int(rng_for(seed, index, "render").integers(2**31 - 1)),
     )
 

@@ -147,3 +147,32 @@ def test_a_camera_boxed_in_at_its_distance_moves_out(paper):
     pose = place_camera(paper, draw, body, inside_a_ball)
     assert pose.labels.distance >= radius + paper.camera.min_clearance
     assert pose.labels.azimuth_retries >= 16
+
+
+class FakeBodyModel:
+    """Draws a shape and a motion file name, like the real backends' sample_body."""
+
+    def sample_body(self, rng):
+        from bedlamcc.bodies import BodySample
+
+        return BodySample("fake", "female", {"height": float(rng.random())}, np.zeros((22, 3)),
+                          "motion", 0.0, {"file": f"/motions/m{int(rng.integers(4))}.npz", "frame": 0})
+
+
+def test_held_out_assets_and_identities_stay_in_test():
+    from bedlamcc.spec import make_spec
+
+    cfg = load_config("quickstart", ["splits.holdout_hdris=[city]", "splits.holdout_textures=[t1]",
+                                     "splits.holdout_motions=[m3.npz]", "splits.identities=10",
+                                     "splits.holdout_identities=2"])
+    specs = [make_spec(cfg, i, FakeBodyModel(), ["city", "forest", "night"], ["t0", "t1"]) for i in range(300)]
+    for spec in specs:
+        in_test = spec.split == "test"
+        assert (spec.lighting["hdri"] == "city") == in_test
+        assert (spec.body.motion["file"].endswith("m3.npz")) == in_test
+        assert (spec.identity >= 8) == in_test
+        assert spec.appearance["skin_texture"] in ((["t1"]) if in_test else (["t0"]))
+    shapes = {}
+    for spec in specs:  # one shape per identity: the pool is fixed by the seed
+        shapes.setdefault(spec.identity, set()).add(spec.body.shape["height"])
+    assert all(len(v) == 1 for v in shapes.values()) and len(shapes) == 10
