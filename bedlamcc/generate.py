@@ -121,11 +121,7 @@ def run_shard_task(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None)
     return render_shard(cfg_data, out_dir, plan, progress=progress)
 
 
-def _run_shard(cfg_data: dict, out_dir: str, plan: ShardPlan) -> dict:
-    return run_shard_task(cfg_data, out_dir, plan, progress=_PROGRESS)
-
-
-_PROGRESS = None
+_PROGRESS = None  # this worker's progress queue (set by the pool initializer)
 
 
 def _init_worker(progress_queue) -> None:
@@ -133,8 +129,8 @@ def _init_worker(progress_queue) -> None:
     _PROGRESS = progress_queue
 
 
-def _run_shard_args(args: tuple) -> dict:
-    return _run_shard(*args)
+def _run_shard_job(job: tuple[dict, str, ShardPlan]) -> dict:
+    return run_shard_task(*job, progress=_PROGRESS)
 
 
 def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], workers: int,
@@ -152,7 +148,7 @@ def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], worke
                       maxtasksperchild=tasks_per_child) as pool, \
             tqdm(total=sum(p.count for p in pending), unit="sample", disable=not show_progress,
                  smoothing=0.1) as bar:
-        results = pool.imap_unordered(_run_shard_args, jobs)
+        results = pool.imap_unordered(_run_shard_job, jobs)
         while len(records) < len(jobs):
             try:
                 records.append(results.next(timeout=0.5))

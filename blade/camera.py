@@ -139,7 +139,7 @@ def solve_camera(
     if keypoints_2d is not None:
         f, txy = _init_from_keypoints(np.asarray(joints_rel, np.float64), np.asarray(keypoints_2d), tz, c)
     else:
-        f, txy = _init_from_moments(V, faces, mask, tz, f0, c)
+        f, txy = _best_moment_init(V, faces, mask, tz, f0, c, f_lim)
     f = float(np.clip(f, *f_lim))
     candidates = [(f, np.array([txy[0], txy[1], tz]))]
     params = _Params(f, txy, tz, optimise_tz, f_lim, tz_range)
@@ -165,6 +165,23 @@ def _init_from_keypoints(joints, keypoints, tz, c):
     b = np.concatenate([uv[:, 0] * depth, uv[:, 1] * depth])
     f, ftx, fty = np.linalg.lstsq(A, b, rcond=None)[0]
     return f, np.array([ftx, fty]) / f
+
+
+INIT_FOCAL_SCALES = (1.0, 0.5, 0.25, 0.12, 0.06)  # starts of the moment initialisation, × f0
+
+
+def _best_moment_init(V, faces, mask, tz, f0, c, f_lim):
+    """The moment initialisation from several starting focal lengths, the one of highest hard
+    IoU. A body cut by the image border (close cameras, wide lenses down to f ~ 0.1 max(H, W))
+    makes area matching ambiguous: starting only from f0 = max(H, W) settles on a zoomed-in
+    fixed point."""
+    best, best_iou = None, -1.0
+    for scale in INIT_FOCAL_SCALES:
+        f, txy = _init_from_moments(V, faces, mask, tz, float(np.clip(f0 * scale, *f_lim)), c)
+        iou = solution_for(V, faces, mask, float(np.clip(f, *f_lim)), [txy[0], txy[1], tz], c).iou
+        if iou > best_iou:
+            best, best_iou = (f, txy), iou
+    return best
 
 
 def _init_from_moments(V, faces, mask, tz, f, c, side=256, rounds=10):

@@ -14,11 +14,12 @@ its 0.5-level set is the hard mask exactly.
 
 Choice of soft rasteriser (``python -m benchmarks.bench_camera``: 6 posed Anny bodies, full
 27.4k-face mesh, 256 x 256, Tz 0.4-6 m, default schedule of :mod:`blade.camera`; 2 shared CPU
-cores at load ~2.5, one torch thread; the unhurried reference takes 4.0 s)::
+cores at load ~1.5, one torch thread; the unhurried reference takes 3.4 s; multi-start
+moment initialisation of :mod:`blade.camera`)::
 
     rasteriser              CPU s/image   IoU    gap to unhurried (mean/max)   E_f      E_Txy
-    contour (this module)      0.47       99.66        0.25 / 0.55 pt          0.0005   0.4 mm
-    vertex splatting           0.65       99.35        0.57 / 1.18 pt          0.0010   0.6 mm
+    contour (this module)      0.56       99.84        0.03 / 0.17 pt          0.0003   0.3 mm
+    vertex splatting           0.69       99.72        0.15 / 0.40 pt          0.0004   0.2 mm
 
 Vertex splatting (Gaussian splats of projected vertices weighted by projected area; the
 benchmark keeps it) is slower -- per-face bookkeeping dominates both -- and blurs thin parts,
