@@ -1,0 +1,16 @@
+"""The whole demo, end to end (slow: `make test-all` or `pytest -m slow`)."""
+import pytest
+
+from tests.helpers import requires_bpy
+
+
+@pytest.mark.slow
+@requires_bpy
+def test_demo_writes_a_report_with_its_pictures(tmp_path):
+    from blade.demo import run_demo
+
+    report = run_demo(tmp_path, train_steps=5, camera_samples=2)
+    text = report.read_text()
+    assert "Camera solving" in text and "F^Tz on split `test`" in text
+    for picture in ("preview.png", "stats/tz_cdf.png", "eval_tz/tz_scatter.png", "camera/camera_overlays.png"):
+        assert (tmp_path / picture).stat().st_size > 1000, picture
