@@ -27,15 +27,22 @@ def builtin_hdri_dir() -> Path:
     return found[-1]
 
 
+def files_by_stem(folder: Path, suffixes: tuple[str, ...], key: str) -> dict[str, Path]:
+    """Files of ``folder`` with one of ``suffixes``, by stem, sorted; FileNotFoundError naming
+    the config ``key`` when the folder is missing or holds none."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{key} {folder} is not a folder")
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in suffixes)
+    if not files:
+        raise FileNotFoundError(f"{key} {folder} holds no {', '.join(suffixes)} files")
+    return {p.stem: p for p in files}
+
+
 def list_hdris(hdri_dir: Path | None) -> dict[str, Path]:
     """HDRI name -> file. ``None`` means the built-in set."""
-    folder = builtin_hdri_dir() if hdri_dir is None else Path(hdri_dir)
-    if not folder.is_dir():
-        raise FileNotFoundError(f"lighting.hdri_dir {folder} is not a folder")
-    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in HDRI_SUFFIXES)
-    if not files:
-        raise FileNotFoundError(f"lighting.hdri_dir {folder} holds no .hdr or .exr files")
-    return {p.stem: p for p in files}
+    folder = builtin_hdri_dir() if hdri_dir is None else hdri_dir
+    return files_by_stem(folder, HDRI_SUFFIXES, "lighting.hdri_dir")
 
 
 def list_textures(texture_dir: Path | None) -> dict[str, Path]:
@@ -43,10 +50,4 @@ def list_textures(texture_dir: Path | None) -> dict[str, Path]:
     empty when ``texture_dir`` is None."""
     if texture_dir is None:
         return {}
-    folder = Path(texture_dir)
-    if not folder.is_dir():
-        raise FileNotFoundError(f"appearance.texture_dir {folder} is not a folder")
-    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in TEXTURE_SUFFIXES)
-    if not files:
-        raise FileNotFoundError(f"appearance.texture_dir {folder} holds no images ({', '.join(TEXTURE_SUFFIXES)})")
-    return {p.stem: p for p in files}
+    return files_by_stem(texture_dir, TEXTURE_SUFFIXES, "appearance.texture_dir")
