@@ -54,13 +54,20 @@ def process_state(cfg: DatasetConfig) -> dict:
     return _STATE
 
 
-def render_sample(cfg: DatasetConfig, index: int, state: dict) -> tuple[str, dict, str, float]:
-    """Key, encoded files, split and Cycles seconds of sample ``index``."""
-    body_model, renderer = state["body_model"], state["renderer"]
+def place_sample(cfg: DatasetConfig, index: int, state: dict):
+    """Spec, posed body mesh and camera pose of sample ``index`` (no rendering)."""
+    body_model = state["body_model"]
     spec = make_spec(cfg, index, body_model, sorted(state["hdris"]), sorted(state["textures"]))
     mesh = body_model.mesh(spec.body)
     pose = place_camera(cfg, spec.camera, mesh,
                         lambda point: camera_clearance(mesh, body_model.faces, point))
+    return spec, mesh, pose
+
+
+def render_sample(cfg: DatasetConfig, index: int, state: dict) -> tuple[str, dict, str, float]:
+    """Key, encoded files, split and Cycles seconds of sample ``index``."""
+    renderer = state["renderer"]
+    spec, mesh, pose = place_sample(cfg, index, state)
     with quiet_stdout():
         images, seconds = renderer.render(mesh.vertices, pose.labels, spec.lighting,
                                           spec.appearance, spec.render_seed)
