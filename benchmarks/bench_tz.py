@@ -4,7 +4,10 @@
 
 Without ``--data`` the samples are synthetic and in memory (``blade.data.synthetic_sample``,
 ``--image-size`` px): crops and augmentation are measured, PNG/EXR decoding is not.
-Training samples/s come from the run's own metrics (``metrics.csv``), after a warm-up window.
+Training samples/s come from the run's own metrics (``metrics.csv``), after a warm-up window,
+measured with torch's default thread count and with one thread: on small CPU models the second
+thread buys little, so two one-thread processes (``torchrun --nproc-per-node 2``, or two runs)
+get more samples/s from two cores than one process with two threads.
 """
 from __future__ import annotations
 
@@ -12,7 +15,10 @@ import argparse
 import csv
 import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
+
+import torch
 
 from blade.data import MemorySource, ShardSource, TzStream, make_loader, synthetic_sample
 from blade.train_config import load_train_config
@@ -28,6 +34,17 @@ def loading_rate(source, cfg, batches: int) -> float:
     for _ in range(batches):
         next(loader)
     return batches * cfg.data.batch_size / (time.perf_counter() - start)
+
+
+@contextmanager
+def torch_threads(count: int):
+    """Run the block with ``count`` intra-op threads, then restore the previous count."""
+    previous = torch.get_num_threads()
+    torch.set_num_threads(count)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
 
 
 def training_rate(source, config: str, data_dir, window: int) -> float:
@@ -57,7 +74,14 @@ def main(argv: list[str] | None = None) -> None:
     print(f"config {args.config}: crop {cfg.data.crop_size} px, batch {cfg.data.batch_size}, "
           f"{cfg.data.num_workers} worker(s), data: {what}")
     print(f"data loading: {loading_rate(source, cfg, args.steps):.1f} samples/s")
-    print(f"training:     {training_rate(source, args.config, args.data, args.steps):.1f} samples/s")
+    threads = torch.get_num_threads()
+    rates = {}
+    for count in sorted({threads, 1}, reverse=True):
+        with torch_threads(count):
+            rates[count] = training_rate(source, args.config, args.data, args.steps)
+        print(f"training, {count} thread(s): {rates[count]:.1f} samples/s")
+    if threads > 1:
+        print(f"one thread / {threads} threads: {rates[1] / rates[threads]:.2f}x per process")
 
 
 if __name__ == "__main__":
