@@ -15,13 +15,13 @@ import argparse
 import csv
 import tempfile
 import time
-from contextlib import contextmanager
 from pathlib import Path
 
 import torch
 
 from blade.data import MemorySource, ShardSource, TzStream, make_loader, synthetic_sample
 from blade.train_config import load_train_config
+from blade.threads import torch_threads
 from blade.train_tz import train_tz
 
 
@@ -34,17 +34,6 @@ def loading_rate(source, cfg, batches: int) -> float:
     for _ in range(batches):
         next(loader)
     return batches * cfg.data.batch_size / (time.perf_counter() - start)
-
-
-@contextmanager
-def torch_threads(count: int):
-    """Run the block with ``count`` intra-op threads, then restore the previous count."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(count)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(previous)
 
 
 def training_rate(source, config: str, data_dir, window: int) -> float:

@@ -24,7 +24,6 @@ only changes the perspective at a fixed image scale).  ``f`` and ``Tz`` are clam
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
 
@@ -34,6 +33,7 @@ import torch.nn.functional as F
 
 from blade.metrics import mask_iou
 from blade.rasterize import ContourRasterizer, gaussian_blur, rasterize_mask
+from blade.threads import torch_threads
 
 
 @dataclass
@@ -84,23 +84,9 @@ def solution_for(vertices_rel, faces, mask, f_px, T, principal_point, history=()
     return CameraSolution(float(f_px), T, K, float(mask_iou(sil, mask)), list(history))
 
 
-def _single_threaded(solve):
-    """Run torch on one intra-op thread: the solver's tensors are small, and extra threads only
-    synchronise (the camera tests took 9x longer with 2 threads on a busy 2-core machine)."""
-
-    @functools.wraps(solve)
-    def wrapper(*args, **kwargs):
-        threads = torch.get_num_threads()
-        torch.set_num_threads(1)
-        try:
-            return solve(*args, **kwargs)
-        finally:
-            torch.set_num_threads(threads)
-
-    return wrapper
-
-
-@_single_threaded
+# One intra-op thread: the solver's tensors are small, and extra threads only synchronise (the
+# camera tests took 9x longer with 2 threads on a busy 2-core machine).
+@torch_threads(1)
 def solve_camera(
     vertices_rel,
     faces,
