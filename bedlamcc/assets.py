@@ -10,6 +10,8 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+from bedlamcc.errors import ConfigError
+
 HDRI_SUFFIXES = (".hdr", ".exr")
 TEXTURE_SUFFIXES = (".png", ".jpg", ".jpeg", ".exr", ".tif", ".tiff")
 
@@ -18,12 +20,12 @@ def builtin_hdri_dir() -> Path:
     """The bpy wheel's studio-light world folder; raises when bpy is not installed."""
     spec = importlib.util.find_spec("bpy")
     if spec is None or not spec.submodule_search_locations:
-        raise FileNotFoundError("bpy is not installed (pip install '.[render]'); it also "
+        raise ConfigError("bpy is not installed (pip install '.[render]'); it also "
                                 "provides the built-in HDRIs. Or set lighting.hdri_dir.")
     root = Path(next(iter(spec.submodule_search_locations)))
     found = sorted(root.glob("*/datafiles/studiolights/world"))
     if not found:
-        raise FileNotFoundError(f"no datafiles/studiolights/world folder inside {root}")
+        raise ConfigError(f"no datafiles/studiolights/world folder inside {root}")
     return found[-1]
 
 
@@ -32,10 +34,10 @@ def files_by_stem(folder: Path, suffixes: tuple[str, ...], key: str) -> dict[str
     the config ``key`` when the folder is missing or holds none."""
     folder = Path(folder)
     if not folder.is_dir():
-        raise FileNotFoundError(f"{key} {folder} is not a folder")
+        raise ConfigError(f"{key} {folder} is not a folder")
     files = sorted(p for p in folder.iterdir() if p.suffix.lower() in suffixes)
     if not files:
-        raise FileNotFoundError(f"{key} {folder} holds no {', '.join(suffixes)} files")
+        raise ConfigError(f"{key} {folder} holds no {', '.join(suffixes)} files")
     return {p.stem: p for p in files}
 
 

@@ -8,9 +8,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from bedlamcc.config import ConfigError, load_config
-from bedlamcc.labels import LabelError
-from bedlamcc.shards import ShardError
+from bedlamcc.config import load_config
+from bedlamcc.errors import BedlamError
 
 
 def _config_args(parser: argparse.ArgumentParser) -> None:
@@ -129,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ConfigError, ShardError, LabelError, FileNotFoundError) as error:
+    except BedlamError as error:
         print(f"bedlamcc {args.command}: error: {error}", file=sys.stderr)
         return 2
 

@@ -11,8 +11,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 
-class ConfigError(ValueError):
-    """A configuration problem, phrased for the user (key, value, what is allowed)."""
+from bedlamcc.errors import ConfigError  # noqa: F401  (re-exported: configs raise it)
 
 
 class Strict(BaseModel):

@@ -22,8 +22,7 @@ SCHEMA_VERSION = "1.0"
 ARRAY_FIELDS = ("vertices_world", "joints_world", "joints_cam", "joints_2d")
 
 
-class LabelError(ValueError):
-    """A label file that does not match the schema (names the field and the problem)."""
+from bedlamcc.errors import LabelError  # noqa: F401  (re-exported)
 
 
 @dataclass

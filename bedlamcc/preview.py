@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bedlamcc.bodies import JOINT_PARENTS  # noqa: E402
+from bedlamcc.errors import DatasetError  # noqa: E402
 from bedlamcc.shards import iter_samples, load_topology  # noqa: E402
 from bedlamcc.verify import projected_mask  # noqa: E402
 
@@ -42,7 +43,7 @@ def write_preview(dataset_dir: Path, out: Path, split: str | None = None, count:
     """Draw the first ``count`` samples (of ``split``) into a square-ish grid PNG."""
     samples = list(itertools.islice(iter_samples(dataset_dir, split), count))
     if not samples:
-        raise FileNotFoundError(f"{dataset_dir} has no samples{f' in split {split}' if split else ''}")
+        raise DatasetError(f"{dataset_dir} has no samples{f' in split {split}' if split else ''}")
     faces = load_topology(dataset_dir)["faces"]
     cols = math.ceil(math.sqrt(len(samples)))
     rows = math.ceil(len(samples) / cols)

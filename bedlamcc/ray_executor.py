@@ -12,6 +12,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from bedlamcc.config import DatasetConfig
+from bedlamcc.errors import ConfigError
 from bedlamcc.shards import ShardPlan
 
 
@@ -21,7 +22,7 @@ def run_ray(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], address
     try:
         import ray
     except ImportError:
-        raise FileNotFoundError("executor 'ray' needs Ray: pip install '.[cluster]'") from None
+        raise ConfigError("executor 'ray' needs Ray: pip install '.[cluster]'") from None
     from bedlamcc.generate import config_record, run_shard_task
 
     ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)

@@ -37,8 +37,7 @@ MEMBER_NAME = re.compile(r"^([0-9A-Za-z_-]+)\.([a-z.]+)$")
 MANIFEST_VERSION = 1
 
 
-class ShardError(ValueError):
-    """A shard or sample that cannot be read (names the shard, the member and the problem)."""
+from bedlamcc.errors import ShardError  # noqa: F401  (re-exported)
 
 
 def sample_key(index: int) -> str:

@@ -29,13 +29,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from bedlamcc.config import ConfigError
-    from bedlamcc.shards import ShardError
+    from bedlamcc.errors import BedlamError
 
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ConfigError, ShardError, FileNotFoundError, ValueError) as error:
+    except BedlamError as error:
         print(f"blade {args.command}: error: {error}", file=sys.stderr)
         return 2
 

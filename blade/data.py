@@ -34,6 +34,7 @@ import torch.nn.functional as F
 from torch.utils.data import DataLoader, IterableDataset, default_collate, get_worker_info
 
 from bedlamcc import shards
+from bedlamcc.errors import DatasetError
 from blade.train_config import AugmentConfig, DataConfig
 
 LUMA = (0.299, 0.587, 0.114)
@@ -275,7 +276,7 @@ class TzStream(IterableDataset):
                                                            self.cfg.shuffle_buffer, rng), start=1):
                 yield record
             if served == 0:
-                raise RuntimeError(f"loader {gid} of {total} has no {self.split!r} samples: "
+                raise DatasetError(f"loader {gid} of {total} has no {self.split!r} samples: "
                                    f"use fewer workers/processes or more shards")
 
     def _position(self) -> tuple[int, int, int]:

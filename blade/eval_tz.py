@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from bedlamcc.errors import DatasetError
 from blade.checkpoint import load_checkpoint
 from blade.data import SampleSource, ShardSource, TzStream, make_loader, split_tz_values
 from blade.metrics import depth_error, inverse_depth_error
@@ -68,7 +69,7 @@ def predict(model: TzNet, stream: TzStream, num_workers: int, device: torch.devi
         truths.append(batch["tz"].double())
         keys += list(batch["key"])
     if not keys:
-        raise ValueError(f"no {stream.split!r} samples to evaluate")
+        raise DatasetError(f"no {stream.split!r} samples to evaluate")
     return keys, torch.cat(preds).numpy(), torch.cat(truths).numpy()
 
 
@@ -149,7 +150,7 @@ def eval_tz(checkpoint: str | Path, data_dir: str | Path | None, split: str = "t
     keys, tz, tz_gt = predict(model, stream, num_workers, torch.device("cuda" if use_cuda else "cpu"))
     train_tz = split_tz_values(source, cfg.data.train_split)
     if train_tz.size == 0:
-        raise ValueError(f"no {cfg.data.train_split!r} samples for the constant baseline")
+        raise DatasetError(f"no {cfg.data.train_split!r} samples for the constant baseline")
     constant = constant_baseline(train_tz)
     report = {"checkpoint": str(checkpoint), "split": split, "num_samples": len(keys), "constant_tz": constant,
               "model": error_table(tz, tz_gt), "constant": error_table(np.full_like(tz_gt, constant), tz_gt)}

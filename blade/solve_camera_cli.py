@@ -5,6 +5,7 @@ import argparse
 import itertools
 from pathlib import Path
 
+from bedlamcc.errors import ConfigError
 from bedlamcc.shards import iter_samples, load_topology
 from blade.solve_camera import solve_dataset, write_report
 
@@ -23,7 +24,7 @@ def tz_source_of(text: str):
     if text == "gt" or text.startswith("noisy:"):
         return text
     if not Path(text).is_file():
-        raise FileNotFoundError(f"--tz {text!r} is neither gt, noisy:SIGMA nor a checkpoint file")
+        raise ConfigError(f"--tz {text!r} is neither gt, noisy:SIGMA nor a checkpoint file")
     from blade.predict import tz_predictor
     return tz_predictor(text)
 

@@ -3,6 +3,8 @@ import pytest
 import torch
 from transformers import DepthAnythingForDepthEstimation
 
+from bedlamcc.errors import CheckpointError
+
 from blade.models.dav2_weights import official_to_transformers, transformers_to_official
 from blade.models.tz_net import TzNet, depth_anything_config
 from blade.train_config import load_train_config
@@ -68,7 +70,7 @@ def test_key_map_is_a_bijection_over_depth_anything(model_cfg):
 def test_unknown_official_key_is_reported(model_cfg):
     official = transformers_to_official(_model(model_cfg, 0).depth_anything_state(), model_cfg.num_layers)
     official["pretrained.register_tokens"] = torch.zeros(1, 4, 32)
-    with pytest.raises(KeyError, match="register_tokens"):
+    with pytest.raises(CheckpointError, match="register_tokens"):
         official_to_transformers(official)
 
 
@@ -86,7 +88,7 @@ def test_hugging_face_directory_loads(model_cfg, tmp_path):
 def test_hugging_face_directory_with_other_architecture_is_refused(model_cfg, tmp_path):
     other = model_cfg.model_copy(update={"out_indices": [1, 2, 3, 4], "num_layers": 5})
     DepthAnythingForDepthEstimation(depth_anything_config(other)).save_pretrained(tmp_path / "dav2")
-    with pytest.raises(ValueError, match="num_hidden_layers"):
+    with pytest.raises(CheckpointError, match="num_hidden_layers"):
         _model(model_cfg, 0).load_pretrained(str(tmp_path / "dav2"))
 
 

@@ -24,12 +24,14 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from bedlamcc.errors import MotionFileError
+
 _POSE_KEYS = ("poses", "pose_world")
 _WIDTHS = (156, 165)
 _AXES = np.concatenate([np.eye(3), -np.eye(3)])
 
 
-class MotionFormatError(ValueError):
+class MotionFormatError(MotionFileError):
     """A motion file in no known format (message names the file and the keys found)."""
 
 
@@ -78,7 +80,7 @@ def load_motion(path: str | Path) -> np.ndarray:
     """(T, 22, 3) upright SMPL-X body poses (radians) of one motion file."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"motion file not found: {path}")
+        raise MotionFileError(f"motion file not found: {path}")
     return upright(_read_body_poses(path))
 
 

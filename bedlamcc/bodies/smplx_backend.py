@@ -20,6 +20,7 @@ import torch
 
 from bedlamcc.bodies.base import PART_NAMES, SMPLX_TO_BODY, BodyModel
 from bedlamcc.bodies.config import SmplxConfig
+from bedlamcc.errors import ModelFileError, ModelFileNotFoundError
 
 REQUIRED_KEYS = (
     "v_template", "f", "J_regressor", "weights", "kintree_table", "shapedirs", "posedirs",
@@ -38,11 +39,11 @@ JOINT_PART = np.array(list(range(22)) + [PART_NAMES.index("head")] * 3
 """Part id of each of SMPL-X's 55 joints."""
 
 
-class SmplxModelNotFoundError(FileNotFoundError):
+class SmplxModelNotFoundError(ModelFileNotFoundError):
     """No SMPL-X model file where the config says (message names the path and the website)."""
 
 
-class SmplxModelError(ValueError):
+class SmplxModelError(ModelFileError):
     """A SMPL-X model file that is not one (message names the path and what is wrong)."""
 
 

@@ -13,6 +13,7 @@ import bpy
 import numpy as np
 
 from bedlamcc.config import RenderConfig
+from bedlamcc.errors import RenderError
 from bedlamcc.render.materials import build_part_materials
 
 BODY_PASS_INDEX = 1
@@ -75,7 +76,7 @@ def select_device(scene: bpy.types.Scene, wanted: str) -> str:
             scene.cycles.device = "GPU"
             return backend
     if wanted == "gpu":
-        raise RuntimeError("render.device is 'gpu' but Cycles finds no GPU (OptiX/CUDA/HIP/oneAPI/Metal)")
+        raise RenderError("render.device is 'gpu' but Cycles finds no GPU (OptiX/CUDA/HIP/oneAPI/Metal)")
     return "CPU"
 
 

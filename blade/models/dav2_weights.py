@@ -29,6 +29,7 @@ from pathlib import Path
 
 import torch
 
+from bedlamcc.errors import CheckpointError
 NUM_LEVELS = 4
 RESIZED_LEVELS = (0, 1, 3)  # reassemble level 2 keeps the patch resolution (nn.Identity)
 
@@ -93,7 +94,7 @@ def num_blocks(official: dict[str, torch.Tensor]) -> int:
 
 
 def official_to_transformers(official: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """Rename an official DAv2 state dict to transformers names; unknown keys raise KeyError."""
+    """Rename an official DAv2 state dict to transformers names; unknown keys raise CheckpointError."""
     layers = num_blocks(official)
     out, used = {}, set()
     for src, dst in key_table(layers):
@@ -106,7 +107,7 @@ def official_to_transformers(official: dict[str, torch.Tensor]) -> dict[str, tor
             used.add(src)
     unknown = sorted(set(official) - used)
     if unknown:
-        raise KeyError(f"{len(unknown)} key(s) of the official checkpoint have no transformers name: {unknown[:5]}")
+        raise CheckpointError(f"{len(unknown)} key(s) of the official checkpoint have no transformers name: {unknown[:5]}")
     return out
 
 
@@ -139,8 +140,8 @@ def read_pretrained(path: str | Path) -> tuple[dict[str, torch.Tensor], dict | N
     path = Path(path).expanduser()
     if path.is_dir():
         if not (path / "config.json").is_file():
-            raise FileNotFoundError(f"{path}: a Hugging Face model directory needs config.json (+ model.safetensors)")
+            raise CheckpointError(f"{path}: a Hugging Face model directory needs config.json (+ model.safetensors)")
         return _read_hf_directory(path)
     if path.is_file():
         return _read_official(path), None
-    raise FileNotFoundError(f"pretrained Depth Anything V2 weights not found at {path} (nothing is downloaded)")
+    raise CheckpointError(f"pretrained Depth Anything V2 weights not found at {path} (nothing is downloaded)")

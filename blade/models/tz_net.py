@@ -17,6 +17,7 @@ import torch
 from torch import nn
 from transformers import DepthAnythingConfig, DepthAnythingForDepthEstimation, Dinov2Config
 
+from bedlamcc.errors import CheckpointError
 from blade.models.dav2_weights import read_pretrained
 from blade.train_config import PATCH_SIZE, ModelConfig
 
@@ -118,7 +119,7 @@ class TzNet(nn.Module):
             getattr(self, part).load_state_dict(sub, strict=True)
         unused = sorted(k for k in state if not k.startswith(("backbone.", "neck.", "head.")))
         if unused:
-            raise KeyError(f"unexpected Depth Anything keys: {unused[:5]}")
+            raise CheckpointError(f"unexpected Depth Anything keys: {unused[:5]}")
 
     def load_pretrained(self, path: str) -> None:
         """Load DAv2 weights from a local HF directory or official .pth (see dav2_weights)."""
@@ -132,7 +133,7 @@ class TzNet(nn.Module):
         diffs = [f"{k}: ours {ours[k]!r}, {path} {theirs.get(k)!r}" for k in CHECKED_CONFIG_KEYS
                  if ours[k] != theirs.get(k)]
         if diffs:
-            raise ValueError("pretrained model does not match model config: " + "; ".join(diffs))
+            raise CheckpointError("pretrained model does not match model config: " + "; ".join(diffs))
 
 
 def build_tz_net(cfg: ModelConfig, load_weights: bool = True) -> TzNet:
