@@ -2,7 +2,9 @@
 
 Measures ``BodyModel.meshes`` on a batch of 64 sampled bodies against the baseline of 64
 ``BodyModel.mesh`` calls (batch 1 in a loop), in the same run, and prints both rates and their
-ratio; also the rate of ``sample_body`` (procedural poses with the self-intersection test).
+ratio; also the rate of ``sample_body`` (procedural poses with the self-intersection test), and
+the cost of determinism: one-body posing as generation does it (``LABEL_THREADS`` = 1 thread,
+bitwise stable) against the same forward with torch's default thread count.
 SMPL-X runs on the synthetic SMPL-X-format test humanoid unless ``--smplx-model`` names a real
 file (the synthetic one has ~660 vertices against SMPL-X's 10,475, so it is far faster).
 
@@ -20,7 +22,9 @@ import numpy as np
 import torch
 
 from bedlamcc.bodies import BodyConfig, make_body_model
+from bedlamcc.bodies.base import place_in_world
 from bedlamcc.bodies.synthetic_smplx import write_synthetic_smplx
+from bedlamcc.threads import LABEL_THREADS, torch_threads
 
 BATCH = 64
 
@@ -44,11 +48,24 @@ def bench_model(label: str, model, repeats: int) -> None:
     bodies = [model.sample_body(rng) for rng in rngs]
     batched_s = best_seconds(lambda: model.meshes(bodies), repeats)
     looped_s = best_seconds(lambda: [model.mesh(body) for body in bodies], repeats)
+    default_threads = torch.get_num_threads()
+
+    @torch.no_grad()
+    def free_threads(body):
+        with torch_threads(default_threads):
+            pose = torch.as_tensor(body.pose[None], dtype=torch.float32)
+            v, j = model(model.shape_tensor([body.shape]), pose)
+            return place_in_world(v, j, torch.tensor([body.yaw], dtype=torch.float32))
+
+    free_s = best_seconds(lambda: [free_threads(body) for body in bodies], repeats)
     vertices = len(model.vertex_part)
     print(f"{label:<28} V={vertices:>6}  sample_body {BATCH / sample_s:8.1f} bodies/s | "
           f"meshes(batch {BATCH}) {BATCH / batched_s:8.1f} bodies/s | "
           f"mesh() x{BATCH} loop {BATCH / looped_s:8.1f} bodies/s | "
           f"batched/loop x{looped_s / batched_s:.2f}")
+    print(f"{'':<28} one body: {1000 * looped_s / BATCH:.1f} ms on {LABEL_THREADS} thread "
+          f"(labels) vs {1000 * free_s / BATCH:.1f} ms on {default_threads} threads: "
+          f"cost of determinism x{looped_s / free_s:.2f}")
 
 
 def main(argv: list[str] | None = None) -> None:

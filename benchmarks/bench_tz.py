@@ -21,7 +21,7 @@ import torch
 
 from blade.data import MemorySource, ShardSource, TzStream, make_loader, synthetic_sample
 from blade.train_config import load_train_config
-from blade.threads import torch_threads
+from bedlamcc.threads import torch_threads
 from blade.train_tz import train_tz
 
 

@@ -33,7 +33,7 @@ import torch.nn.functional as F
 
 from blade.metrics import mask_iou
 from blade.rasterize import ContourRasterizer, gaussian_blur, rasterize_mask
-from blade.threads import torch_threads
+from bedlamcc.threads import torch_threads
 
 
 @dataclass

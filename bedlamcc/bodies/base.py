@@ -23,27 +23,15 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-JOINT_NAMES: tuple[str, ...] = (
-    "pelvis", "left_hip", "right_hip", "spine1", "left_knee", "right_knee", "spine2",
-    "left_ankle", "right_ankle", "spine3", "left_foot", "right_foot", "neck",
-    "left_collar", "right_collar", "head", "left_shoulder", "right_shoulder",
-    "left_elbow", "right_elbow", "left_wrist", "right_wrist",
+from bedlamcc.threads import LABEL_THREADS, torch_threads
+
+from bedlamcc.skeleton import (  # noqa: F401  (re-exported)
+    JOINT_NAMES,
+    JOINT_PARENTS,
+    PART_NAMES,
+    SMPLX_TO_BODY,
+    SPINE_CHAIN,
 )
-"""The 22 SMPL-X body joints, in SMPL-X order."""
-
-JOINT_PARENTS: tuple[int, ...] = (
-    -1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19,
-)
-"""Parent index of each ``JOINT_NAMES`` joint in the SMPL-X kinematic tree (-1: root)."""
-
-SPINE_CHAIN: tuple[str, ...] = ("pelvis", "spine1", "spine2", "spine3", "neck", "head")
-"""Joints the camera may look at (SMPL-X joints 0, 3, 6, 9, 12, 15)."""
-
-PART_NAMES: tuple[str, ...] = JOINT_NAMES + ("left_hand", "right_hand")
-"""The 24 body parts (ids 0..23): a vertex's part is that of its largest skinning weight."""
-
-SMPLX_TO_BODY = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
-"""Rotation from the SMPL-X body frame (y up, z forward) to the body frame (z up, -y forward)."""
 
 
 @dataclass
@@ -121,6 +109,7 @@ class BodyModel(torch.nn.Module, abc.ABC):
     def __init__(self, pose_source) -> None:
         super().__init__()
         self.pose_source = pose_source
+        self.notes: list[str] = []  # one-line remarks for the user (e.g. capped shape space)
 
     @abc.abstractmethod
     def sample_shape(self, rng: np.random.Generator) -> tuple[str, dict]:
@@ -148,16 +137,20 @@ class BodyModel(torch.nn.Module, abc.ABC):
 
     @torch.no_grad()
     def meshes(self, bodies: list[BodySample]) -> list[BodyMesh]:
-        """Posed, world-placed meshes of ``bodies``, computed in one batch."""
+        """Posed, world-placed meshes of ``bodies``, computed in one batch with
+        ``LABEL_THREADS`` intra-op threads. A batch agrees with one-by-one posing to ~1e-6 m
+        (not bitwise: kernels differ with the batch size); labels use ``mesh``."""
         device = self.device
         pose = torch.as_tensor(np.stack([b.pose for b in bodies]), dtype=torch.float32,
                                device=device)
         yaw = torch.tensor([b.yaw for b in bodies], dtype=torch.float32, device=device)
-        vertices, joints = self(self.shape_tensor([b.shape for b in bodies]).to(device), pose)
-        vertices, joints = place_in_world(vertices, joints, yaw)
+        with torch_threads(LABEL_THREADS):
+            vertices, joints = self(self.shape_tensor([b.shape for b in bodies]).to(device), pose)
+            vertices, joints = place_in_world(vertices, joints, yaw)
         return [BodyMesh(v.cpu().numpy(), j.cpu().numpy()) for v, j in zip(vertices, joints)]
 
     def mesh(self, body: BodySample) -> BodyMesh:
-        """Posed, world-placed mesh of one body (deterministic)."""
+        """Posed, world-placed mesh of one body: bitwise a function of ``body`` on one
+        machine, whatever the process's thread count (posing runs on ``LABEL_THREADS``)."""
         return self.meshes([body])[0]
 

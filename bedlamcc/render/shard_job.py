@@ -6,6 +6,8 @@ process after ``render.restart_every`` samples so memory cannot creep.
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import json
 import os
 import time
 from pathlib import Path
@@ -22,6 +24,7 @@ from bedlamcc.shards import ShardPlan, ShardWriter, encode_sample
 from bedlamcc.spec import make_spec, place_camera
 
 _STATE: dict = {}
+"""This process's body model, assets and renderer, for the config whose key is ``_STATE["key"]``."""
 
 
 @contextlib.contextmanager
@@ -37,20 +40,34 @@ def quiet_stdout():
             os.close(saved)
 
 
+def config_key(cfg: DatasetConfig) -> str:
+    """sha256 of the config's JSON form: what a worker's cached state was built from."""
+    text = json.dumps(cfg.model_dump(mode="json"), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def process_state(cfg: DatasetConfig) -> dict:
-    """Body model, HDRIs and renderer of this process, built on first use."""
-    if not _STATE:
-        body_model = make_body_model(cfg.body)
-        hdris = list_hdris(cfg.lighting.hdri_dir)
-        textures = list_textures(cfg.appearance.texture_dir)
-        if textures and body_model.uv is None:
-            raise ConfigError(f"appearance.texture_dir needs a body model with UVs; "
-                              f"{body_model.name} has none (SMPL-X npz files carry no UV map)")
-        rest = body_model.mesh(body_model.sample_body(np.random.default_rng(0)))
-        with quiet_stdout():
-            renderer = BlenderRenderer(cfg.render, body_model.faces, body_model.vertex_part,
-                                       rest.vertices, PART_NAMES, hdris, body_model.uv, textures)
-        _STATE.update(body_model=body_model, hdris=hdris, textures=textures, renderer=renderer)
+    """Body model, HDRIs and renderer of this process for ``cfg``, built on first use and
+    rebuilt whenever a task of another config reaches the same process (Ray reuses workers
+    across tasks and runs), so a sample is never rendered under another config's scene."""
+    key = config_key(cfg)
+    if _STATE.get("key") == key:
+        return _STATE
+    if "renderer" in _STATE:
+        _STATE["renderer"].close()
+    _STATE.clear()
+    body_model = make_body_model(cfg.body)
+    hdris = list_hdris(cfg.lighting.hdri_dir)
+    textures = list_textures(cfg.appearance.texture_dir)
+    if textures and body_model.uv is None:
+        raise ConfigError(f"appearance.texture_dir needs a body model with UVs; "
+                          f"{body_model.name} has none (SMPL-X npz files carry no UV map)")
+    rest = body_model.mesh(body_model.sample_body(np.random.default_rng(0)))
+    with quiet_stdout():
+        renderer = BlenderRenderer(cfg.render, body_model.faces, body_model.vertex_part,
+                                   rest.vertices, PART_NAMES, hdris, body_model.uv, textures)
+    _STATE.update(key=key, body_model=body_model, hdris=hdris, textures=textures,
+                  renderer=renderer)
     return _STATE
 
 
@@ -71,7 +88,7 @@ def render_sample(cfg: DatasetConfig, index: int, state: dict) -> tuple[str, dic
     with quiet_stdout():
         images, seconds = renderer.render(mesh.vertices, pose.labels, spec.lighting,
                                           spec.appearance, spec.render_seed)
-    labels = make_labels(cfg, spec, mesh, pose, images.seg, renderer.device)
+    labels = make_labels(cfg, spec, mesh, pose, images.seg, images.depth, renderer.device)
     return spec.key, encode_sample(images.rgb, images.depth, images.seg, labels), spec.split, seconds
 
 
