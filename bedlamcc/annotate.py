@@ -6,13 +6,9 @@ import numpy as np
 from bedlamcc.bodies import BodyMesh
 from bedlamcc.config import DatasetConfig
 from bedlamcc.labels import SampleLabels
+from bedlamcc.raster import project
 from bedlamcc.spec import CameraPose, SampleSpec
-
-
-def project(points_cam: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """Pinhole projection of camera-frame points (N,3) to pixels (N,2)."""
-    uvw = np.asarray(points_cam, float) @ np.asarray(K, float).T
-    return uvw[:, :2] / uvw[:, 2:3]
+from bedlamcc.visibility import joint_flags
 
 
 def mask_bbox(mask: np.ndarray) -> list[int] | None:
@@ -24,9 +20,12 @@ def mask_bbox(mask: np.ndarray) -> list[int] | None:
 
 
 def make_labels(cfg: DatasetConfig, spec: SampleSpec, mesh: BodyMesh, pose: CameraPose,
-                seg: np.ndarray, device: str) -> SampleLabels:
+                seg: np.ndarray, depth: np.ndarray, device: str) -> SampleLabels:
+    """The labels of one rendered sample; ``seg`` and ``depth`` are its rendered passes."""
     R, t = np.asarray(pose.labels.R), np.asarray(pose.labels.t)
     joints_cam = mesh.joints.astype(float) @ R.T + t
+    joints_2d = project(joints_cam, np.asarray(pose.labels.K, float))
+    flags = joint_flags(joints_cam, joints_2d, cfg.render.resolution, depth, seg)
     return SampleLabels(
         key=spec.key,
         index=spec.index,
@@ -46,5 +45,8 @@ def make_labels(cfg: DatasetConfig, spec: SampleSpec, mesh: BodyMesh, pose: Came
         vertices_world=mesh.vertices.astype(np.float32),
         joints_world=mesh.joints.astype(np.float32),
         joints_cam=joints_cam.astype(np.float32),
-        joints_2d=project(joints_cam, pose.labels.K).astype(np.float32),
+        joints_2d=joints_2d.astype(np.float32),
+        joints_in_front=flags["in_front"],
+        joints_in_image=flags["in_image"],
+        joints_visible=flags["visible"],
     )

@@ -16,6 +16,7 @@ from typing import Any, Literal
 from pydantic import Field, field_validator, model_validator
 
 from bedlamcc.bodies.config import BodyConfig
+from bedlamcc.skeleton import SPINE_CHAIN
 from bedlamcc.config_base import (  # noqa: F401  (re-exported for users of bedlamcc.config)
     ConfigError,
     Strict,
@@ -27,7 +28,7 @@ from bedlamcc.config_base import (  # noqa: F401  (re-exported for users of bedl
 )
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
-SPINE_BONES = ("pelvis", "spine1", "spine2", "spine3", "neck", "head")
+SPINE_BONES = SPINE_CHAIN  # the bones a camera may aim at
 
 
 class DistanceConfig(Strict):

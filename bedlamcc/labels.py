@@ -18,8 +18,12 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
-SCHEMA_VERSION = "1.0"
+SCHEMA_VERSION = "1.1"
+READABLE_SCHEMAS = ("1.0", "1.1")
+"""1.1 added the per-joint flags ``joints_in_front``, ``joints_in_image``, ``joints_visible``;
+1.0 samples are still read (in_front / in_image derived, ``joints_visible`` None)."""
 ARRAY_FIELDS = ("vertices_world", "joints_world", "joints_cam", "joints_2d")
+FLAG_FIELDS = ("joints_in_front", "joints_in_image", "joints_visible")
 
 
 from bedlamcc.errors import LabelError  # noqa: F401  (re-exported)
@@ -63,6 +67,9 @@ class CameraLabels:
 class SampleLabels:
     """One sample's labels. Arrays (float32): vertices_world (V,3) m, joints_world (22,3) m,
     joints_cam (22,3) m, joints_2d (22,2) px, joints in bedlamcc.bodies.JOINT_NAMES order.
+    Flags (22,) bool (``bedlamcc.visibility``): joints_in_front (camera z > 1 cm; never use
+    joints_2d of a joint behind the camera), joints_in_image, joints_visible (in the image and
+    not occluded; None for schema-1.0 samples, which carry no occlusion test).
     bbox: person-mask box [x0, y0, x1, y1] in pixels (inclusive-exclusive), or None if the
     person is not visible. body / lighting / appearance / render: every sampled value."""
 
@@ -83,11 +90,15 @@ class SampleLabels:
     joints_world: np.ndarray = field(repr=False)
     joints_cam: np.ndarray = field(repr=False)
     joints_2d: np.ndarray = field(repr=False)
+    joints_in_front: np.ndarray | None = field(default=None, repr=False)
+    joints_in_image: np.ndarray | None = field(default=None, repr=False)
+    joints_visible: np.ndarray | None = field(default=None, repr=False)
     schema_version: str = SCHEMA_VERSION
 
     def to_json_dict(self) -> dict:
         """The JSON part: everything except the arrays."""
-        data = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ARRAY_FIELDS}
+        data = {f.name: getattr(self, f.name) for f in fields(self)
+                if f.name not in ARRAY_FIELDS + FLAG_FIELDS}
         data["camera"] = asdict(self.camera)
         return data
 
@@ -95,8 +106,10 @@ class SampleLabels:
         """(json bytes, npz bytes) for the shard writer."""
         text = json.dumps(self.to_json_dict(), sort_keys=True, allow_nan=False)
         buffer = io.BytesIO()
+        flags = {name: np.asarray(getattr(self, name), bool) for name in FLAG_FIELDS
+                 if getattr(self, name) is not None}
         np.savez_compressed(buffer, **{name: np.asarray(getattr(self, name), np.float32)
-                                       for name in ARRAY_FIELDS})
+                                       for name in ARRAY_FIELDS}, **flags)
         return text.encode(), buffer.getvalue()
 
     @classmethod
@@ -119,12 +132,14 @@ class SampleLabels:
         if not isinstance(data, dict):
             raise LabelError("labels JSON must be an object")
         version = data.get("schema_version")
-        if version != SCHEMA_VERSION:
-            raise LabelError(f"schema_version {version!r} is not supported (expected {SCHEMA_VERSION!r})")
-        missing = [name for name in ARRAY_FIELDS if name not in arrays]
+        if version not in READABLE_SCHEMAS:
+            raise LabelError(f"schema_version {version!r} is not supported (readable: "
+                             f"{list(READABLE_SCHEMAS)})")
+        wanted = ARRAY_FIELDS + (FLAG_FIELDS if version != "1.0" else ())
+        missing = [name for name in wanted if name not in arrays]
         if missing:
             raise LabelError(f"arrays missing from .npz: {missing}")
-        scalar_names = [f.name for f in fields(cls) if f.name not in ARRAY_FIELDS]
+        scalar_names = [f.name for f in fields(cls) if f.name not in ARRAY_FIELDS + FLAG_FIELDS]
         absent = [name for name in scalar_names if name not in data and name != "schema_version"]
         if absent:
             raise LabelError(f"labels JSON is missing field(s) {absent}")
@@ -133,9 +148,21 @@ class SampleLabels:
         except TypeError as error:
             raise LabelError(f"camera labels: {error}") from None
         values = {name: data[name] for name in scalar_names if name != "camera"}
-        labels = cls(camera=camera, **values, **{n: arrays[n] for n in ARRAY_FIELDS})
+        flags = {n: arrays[n].astype(bool) for n in FLAG_FIELDS if n in arrays}
+        labels = cls(camera=camera, **values, **{n: arrays[n] for n in ARRAY_FIELDS}, **flags)
+        if version == "1.0":
+            labels.derive_flags_without_occlusion()
         labels.check()
         return labels
+
+    def derive_flags_without_occlusion(self) -> None:
+        """``joints_in_front`` / ``joints_in_image`` from the arrays (schema 1.0 samples)."""
+        from bedlamcc.visibility import joint_flags
+
+        width, height = self.image_size
+        blank = np.zeros((height, width))
+        flags = joint_flags(self.joints_cam, self.joints_2d, self.image_size, blank, blank, [])
+        self.joints_in_front, self.joints_in_image = flags["in_front"], flags["in_image"]
 
     def check(self) -> None:
         """Shape and value checks that catch malformed labels (raises LabelError)."""
@@ -147,12 +174,23 @@ class SampleLabels:
                 raise LabelError(f"{name} has shape {array.shape}, expected {shape}")
             if not np.all(np.isfinite(array)):
                 raise LabelError(f"{name} has non-finite values")
+        for name in FLAG_FIELDS:
+            flag = getattr(self, name)
+            if flag is not None and np.asarray(flag).shape != (len(self.joints_cam),):
+                raise LabelError(f"{name} has shape {np.asarray(flag).shape}, expected "
+                                 f"({len(self.joints_cam)},)")
         if np.asarray(self.camera.K).shape != (3, 3) or np.asarray(self.camera.R).shape != (3, 3):
             raise LabelError("camera.K and camera.R must be 3x3")
         if not (np.isfinite(self.tz) and self.tz > 0):
             raise LabelError(f"tz must be a positive depth in metres, got {self.tz!r}")
         if self.split not in ("train", "val", "test"):
             raise LabelError(f"split {self.split!r} is not one of train/val/test")
+
+    @property
+    def joints_valid_2d(self) -> np.ndarray:
+        """(22,) bool: joints whose ``joints_2d`` may be used as a 2D keypoint (visible, or
+        for schema-1.0 samples inside the image)."""
+        return self.joints_visible if self.joints_visible is not None else self.joints_in_image
 
     @property
     def K(self) -> np.ndarray:

@@ -21,21 +21,30 @@ from bedlamcc.errors import DatasetError  # noqa: E402
 from bedlamcc.shards import iter_samples, load_topology  # noqa: E402
 from bedlamcc.verify import projected_mask  # noqa: E402
 
-MIN_DEPTH_M = 0.05  # joints closer than this (or behind the camera) are not drawn
+def draw_skeleton(ax, labels) -> None:
+    """Bones between joints in front of the camera (a joint behind it has a mirrored
+    ``joints_2d``); visible joints as dots, occluded ones as rings."""
+    joints, in_front = labels.joints_2d, labels.joints_in_front
+    for child, parent in enumerate(JOINT_PARENTS):
+        if parent >= 0 and in_front[child] and in_front[parent]:
+            ax.plot(*joints[[parent, child]].T, color="#ffcc00", linewidth=0.8)
+    valid = labels.joints_valid_2d
+    occluded = labels.joints_in_image & ~valid
+    ax.scatter(*joints[valid].T, s=6, color="#ffcc00", zorder=3, linewidths=0)
+    ax.scatter(*joints[occluded].T, s=8, facecolors="none", edgecolors="#ff5533", zorder=3,
+               linewidths=0.6)
 
 
 def draw_tile(ax, sample: dict, faces: np.ndarray) -> None:
     labels = sample["labels"]
     ax.imshow(sample["rgb"])
     ax.contour(projected_mask(labels, faces), levels=[0.5], colors="#00ff66", linewidths=0.8)
-    joints, in_front = labels.joints_2d, labels.joints_cam[:, 2] > MIN_DEPTH_M
-    for child, parent in enumerate(JOINT_PARENTS):
-        if parent >= 0 and in_front[child] and in_front[parent]:
-            ax.plot(*joints[[parent, child]].T, color="#ffcc00", linewidth=0.8)
-    ax.set_xlim(0, labels.image_size[0] - 1)
-    ax.set_ylim(labels.image_size[1] - 1, 0)
-    ax.text(2, 2, f"Tz {labels.tz:.2f} m\nf {labels.camera.f_mm:.1f} mm", color="white", fontsize=7,
-            va="top", bbox={"facecolor": "black", "alpha": 0.5, "pad": 1, "linewidth": 0})
+    draw_skeleton(ax, labels)
+    ax.set_xlim(-0.5, labels.image_size[0] - 0.5)
+    ax.set_ylim(labels.image_size[1] - 0.5, -0.5)
+    ax.text(2, 2, f"{labels.key} {labels.split}\nTz {labels.tz:.2f} m\nf {labels.camera.f_mm:.1f} mm",
+            color="white", fontsize=6, va="top",
+            bbox={"facecolor": "black", "alpha": 0.5, "pad": 1, "linewidth": 0})
     ax.axis("off")
 
 

@@ -2,7 +2,8 @@
 
 Checks, per shard listed in the manifest: the file exists, its sha256 and sample count match,
 every sample has all five files, decodes, validates against the label schema, has the key of
-its index range and the split the manifest counts; and on every ``mask_every``-th sample, the
+its index range and the split the manifest counts, and carries joint flags that agree with its
+arrays and rendered passes; and on every ``mask_every``-th sample, the
 rendered person mask agrees with the label mesh projected with the stored K, R, t
 (IoU >= ``min_iou``). Every problem is reported with its shard and sample.
 """
@@ -14,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from bedlamcc.raster import rasterize_mask
 from bedlamcc.shards import (
     ShardError,
     decode_sample,
@@ -23,6 +25,7 @@ from bedlamcc.shards import (
     load_topology,
     sample_key,
 )
+from bedlamcc.visibility import joint_flags
 
 
 @dataclass
@@ -51,8 +54,6 @@ class VerifyReport:
 
 def projected_mask(labels, faces: np.ndarray) -> np.ndarray:
     """The label mesh rasterised with the stored camera (bool (H, W))."""
-    from blade.rasterize import rasterize_mask
-
     width, height = labels.image_size
     return rasterize_mask(labels.vertices_cam(), faces, labels.K, height, width)
 
@@ -60,6 +61,20 @@ def projected_mask(labels, faces: np.ndarray) -> np.ndarray:
 def mask_iou(a: np.ndarray, b: np.ndarray) -> float:
     union = np.logical_or(a, b).sum()
     return float(np.logical_and(a, b).sum() / union) if union else 1.0
+
+
+def flag_problems(sample: dict) -> list[str]:
+    """Joint flags that disagree with the sample's own arrays and rendered passes."""
+    labels = sample["labels"]
+    if labels.joints_visible is None:  # schema 1.0: no flags stored
+        return []
+    expected = joint_flags(labels.joints_cam, labels.joints_2d, labels.image_size,
+                           sample["depth"], sample["seg"])
+    return [f"{name} disagrees with the arrays and passes at joints "
+            f"{np.flatnonzero(np.asarray(getattr(labels, name)) != expected[flag]).tolist()}"
+            for name, flag in (("joints_in_front", "in_front"), ("joints_in_image", "in_image"),
+                               ("joints_visible", "visible"))
+            if not np.array_equal(getattr(labels, name), expected[flag])]
 
 
 def check_sample(raw: dict, shard: dict, position: int, report: VerifyReport, faces,
@@ -74,6 +89,8 @@ def check_sample(raw: dict, shard: dict, position: int, report: VerifyReport, fa
     except ShardError as error:
         report.problems.append(f"{shard['path']}: {error}")
         return None
+    for problem in flag_problems(sample):
+        report.problems.append(f"{where}: {problem}")
     if check_mask and sample["labels"].bbox is not None:
         iou = mask_iou(sample["seg"] > 0, projected_mask(sample["labels"], faces))
         report.masks_checked += 1

@@ -27,7 +27,9 @@ def fake_labels(index: int, split: str = "train", num_vertices: int = 50, size=(
         vertices_world=rng.normal(size=(num_vertices, 3)).astype(np.float32),
         joints_world=rng.normal(size=(22, 3)).astype(np.float32),
         joints_cam=rng.normal(size=(22, 3)).astype(np.float32),
-        joints_2d=rng.normal(size=(22, 2)).astype(np.float32))
+        joints_2d=rng.normal(size=(22, 2)).astype(np.float32),
+        joints_in_front=np.ones(22, bool), joints_in_image=np.arange(22) % 4 > 0,
+        joints_visible=np.arange(22) % 2 > 0)
 
 
 def fake_images(index: int, size=(32, 24)):

@@ -38,8 +38,38 @@ def test_labels_round_trip_is_exact():
     labels = fake_labels(3)
     again = SampleLabels.from_files(*labels.to_files())
     assert again.to_json_dict() == labels.to_json_dict()
-    for name in ("vertices_world", "joints_world", "joints_cam", "joints_2d"):
+    for name in ("vertices_world", "joints_world", "joints_cam", "joints_2d",
+                 "joints_in_front", "joints_in_image", "joints_visible"):
         np.testing.assert_array_equal(getattr(again, name), getattr(labels, name))
+    assert again.joints_visible.dtype == bool
+
+
+def test_schema_1_0_labels_are_still_read():
+    labels = fake_labels(3)
+    labels.joints_cam[5, 2] = -0.4  # behind the camera
+    labels.joints_2d[6] = [1000.0, 5.0]  # outside the 32 x 24 image
+    labels.joints_cam[6, 2] = 2.0
+    json_bytes, _ = labels.to_files()
+    data = json.loads(json_bytes)
+    data["schema_version"] = "1.0"
+    buffer = io.BytesIO()
+    np.savez(buffer, **{n: getattr(labels, n) for n in ("vertices_world", "joints_world",
+                                                         "joints_cam", "joints_2d")})
+    old = SampleLabels.from_files(json.dumps(data).encode(), buffer.getvalue())
+    assert old.joints_visible is None
+    assert not old.joints_in_front[5] and not old.joints_in_image[5]
+    assert old.joints_in_front[6] and not old.joints_in_image[6]
+    np.testing.assert_array_equal(old.joints_valid_2d, old.joints_in_image)
+
+
+def test_flags_of_the_current_schema_are_required():
+    labels = fake_labels(3)
+    json_bytes, _ = labels.to_files()
+    buffer = io.BytesIO()
+    np.savez(buffer, **{n: getattr(labels, n) for n in ("vertices_world", "joints_world",
+                                                         "joints_cam", "joints_2d")})
+    with pytest.raises(LabelError, match="joints_in_front"):
+        SampleLabels.from_files(json_bytes, buffer.getvalue())
 
 
 def test_webdataset_reads_every_field(tmp_path):
