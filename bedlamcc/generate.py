@@ -48,10 +48,11 @@ class GenerateSummary:
     worker_s: float = 0.0
     splits: dict = field(default_factory=dict)
     manifest: Path | None = None
+    notes: list[str] = field(default_factory=list)
 
     def text(self) -> str:
         rate = self.samples_rendered / self.wall_s if self.wall_s > 0 else 0.0
-        lines = [f"rendered {self.samples_rendered} samples in {self.shards_rendered} shard(s) "
+        lines = [*self.notes, f"rendered {self.samples_rendered} samples in {self.shards_rendered} shard(s) "
                  f"({self.shards_total - self.shards_rendered} already complete) in "
                  f"{self.wall_s:.1f} s ({rate:.2f} samples/s; Cycles {self.render_s:.1f} s)"]
         if self.splits:
@@ -66,28 +67,52 @@ def config_record(cfg: DatasetConfig) -> dict:
     return cfg.model_dump(mode="json")
 
 
-def prepare_output(cfg: DatasetConfig, out_dir: Path) -> None:
-    """Create ``out_dir`` or check that it was made from the same config (else ConfigError)."""
+def prepare_output(cfg: DatasetConfig, out_dir: Path) -> str | None:
+    """Create ``out_dir`` or check that it was made from the same config (else ConfigError).
+
+    A folder whose stored config differs but that holds no complete shard (a run that failed
+    before its first shard, e.g. on a wrong model path) is re-targeted to ``cfg``; the
+    returned note says so. Once any shard is complete the refusal stands."""
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "shards").mkdir(exist_ok=True)
     path = out_dir / CONFIG_FILE
     wanted = config_record(cfg)
+    note = None
     if path.is_file():
-        stored = yaml.safe_load(path.read_text())
-        differences = config_diff(stored, wanted)
-        if differences:
+        differences = config_diff(read_stored_config(path), wanted)
+        if not differences:
+            return None
+        if any_complete_shard(out_dir):
             raise ConfigError(f"{out_dir} was generated from a different config; refusing to "
                               f"resume. Differences (stored -> requested):\n  "
                               + "\n  ".join(differences) + "\nUse a new --out folder.")
-        return
+        note = (f"{out_dir} held no complete shard, so its {CONFIG_FILE} was replaced by this "
+                f"config ({len(differences)} key(s) differed)")
     atomic_write_bytes(path, yaml.safe_dump(wanted, sort_keys=True).encode())
+    return note
 
 
-def write_topology(cfg: DatasetConfig, out_dir: Path) -> None:
-    """Build the body model once here (warms its cache before workers start) and store the
-    dataset's topology."""
+def read_stored_config(path: Path) -> dict:
+    """The config stored in a dataset folder; ConfigError naming the file when unreadable."""
+    try:
+        stored = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as error:
+        raise ConfigError(f"{path} is not a valid dataset config ({error.__class__.__name__}); "
+                          f"delete it if no shard in {path.parent} is complete") from None
+    if not isinstance(stored, dict):
+        raise ConfigError(f"{path} is not a dataset config (a YAML mapping)")
+    return stored
+
+
+def any_complete_shard(out_dir: Path) -> bool:
+    """Whether ``out_dir/shards`` holds a shard with a matching completion record."""
+    return any(complete_record(tar) is not None for tar in (out_dir / "shards").glob("*.tar"))
+
+
+def write_topology(body_model, out_dir: Path) -> None:
+    """Store the dataset's topology (faces, vertex parts, joint names) of ``body_model``."""
     buffer = io.BytesIO()
-    save_topology(buffer, make_body_model(cfg.body))
+    save_topology(buffer, body_model)
     atomic_write_bytes(out_dir / "topology.npz", buffer.getvalue())
 
 
@@ -173,9 +198,10 @@ def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
     local processes or, with ``executor="ray"``, on the Ray cluster at ``address``."""
     out_dir = Path(out_dir)
     start = time.perf_counter()
-    prepare_output(cfg, out_dir)
+    body_model = make_body_model(cfg.body)  # a bad model file fails here, before any write
+    note = prepare_output(cfg, out_dir)
     remove_partials(out_dir)
-    write_topology(cfg, out_dir)
+    write_topology(body_model, out_dir)
     plans = plan_shards(cfg.num_samples, cfg.shard_size)
     chosen = select_shards(plans, shard_range)
     pending = [p for p in chosen if complete_record(out_dir / "shards" / f"{p.name}.tar") is None]
@@ -189,7 +215,8 @@ def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
     summary = GenerateSummary(out_dir, len(chosen), len(pending), sum(p.count for p in pending),
                               time.perf_counter() - start,
                               sum(r["timing"]["render_s"] for r in new_records),
-                              sum(r["timing"]["wall_s"] for r in new_records))
+                              sum(r["timing"]["wall_s"] for r in new_records),
+                              notes=[*body_model.notes, *([note] if note else [])])
     records = collect_records(out_dir, plans)
     if len(records) == len(plans):
         manifest = write_manifest(out_dir, config_record(cfg), records, __version__)

@@ -19,6 +19,7 @@ The same poses drive both backends: Anny receives them through its SMPL-X joint 
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +38,16 @@ class MotionFormatError(MotionFileError):
 
 def _read_body_poses(path: Path) -> np.ndarray:
     """(T, 22, 3) raw body poses of a motion file, in the file's own world frame."""
+    try:
+        return _read_npz_poses(path)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
+        if isinstance(error, MotionFormatError):
+            raise
+        raise MotionFormatError(f"{path}: not a readable motion npz ({error}); only plain "
+                                f"numeric arrays are read, never pickled objects") from None
+
+
+def _read_npz_poses(path: Path) -> np.ndarray:
     with np.load(path, allow_pickle=False) as data:
         keys = sorted(data.files)
         key = next((k for k in _POSE_KEYS if k in data.files), None)

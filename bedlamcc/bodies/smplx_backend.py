@@ -12,6 +12,10 @@ each hand to ``left_hand`` / ``right_hand``. ``uv`` is None: SMPL-X's npz carrie
 
 from __future__ import annotations
 
+import contextlib
+import io
+import re
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -47,17 +51,46 @@ class SmplxModelError(ModelFileError):
     """A SMPL-X model file that is not one (message names the path and what is wrong)."""
 
 
+_GENDERED_NAME = re.compile(r"^smplx_(neutral|male|female)\.npz$", re.IGNORECASE)
+
+
 def resolve_model_file(cfg: SmplxConfig) -> Path:
-    """The npz to load: ``model_path`` itself, or ``SMPLX_{GENDER}.npz`` inside that folder."""
+    """The npz to load: ``model_path`` itself, or ``SMPLX_{GENDER}.npz`` inside that folder.
+
+    Refuses a ``.pkl`` (only npz is read: unpickling a file can run code), a file whose name
+    says another gender than ``body.smplx.gender``, and a folder without the gender's file
+    (naming the model files it does hold)."""
     if cfg.model_path is None:
         raise SmplxModelNotFoundError(f"body.model is 'smplx' but body.smplx.model_path is not "
                                       f"set. {_WHERE_FROM}.")
     path = Path(cfg.model_path).expanduser()
     if path.is_dir():
-        path = path / f"SMPLX_{cfg.gender.upper()}.npz"
+        return _model_in_folder(path, cfg.gender)
+    if path.suffix.lower() == ".pkl":
+        raise SmplxModelError(f"{path}: only .npz SMPL-X model files are read (loading a .pkl "
+                              f"runs pickle, which can execute code); the SMPL-X download "
+                              f"offers the npz version of the same model")
     if not path.is_file():
         raise SmplxModelNotFoundError(f"SMPL-X model file not found: {path}. {_WHERE_FROM}.")
+    named = _GENDERED_NAME.match(path.name)
+    if named and named.group(1).lower() != cfg.gender:
+        raise SmplxModelError(f"{path.name} is the {named.group(1).lower()} SMPL-X model but "
+                              f"body.smplx.gender is {cfg.gender!r}: set "
+                              f"body.smplx.gender={named.group(1).lower()} or point "
+                              f"body.smplx.model_path at SMPLX_{cfg.gender.upper()}.npz")
     return path
+
+
+def _model_in_folder(folder: Path, gender: str) -> Path:
+    """``SMPLX_{GENDER}.npz`` in ``folder``, or an error naming the model files found."""
+    path = folder / f"SMPLX_{gender.upper()}.npz"
+    if path.is_file():
+        return path
+    found = sorted(p.name for p in folder.iterdir() if p.suffix.lower() in (".npz", ".pkl"))
+    genders = [m.group(1).lower() for m in map(_GENDERED_NAME.match, found) if m]
+    hint = (f"set body.smplx.gender to one of {genders}" if genders else _WHERE_FROM)
+    raise SmplxModelNotFoundError(f"no SMPLX_{gender.upper()}.npz in {folder} (body.smplx.gender "
+                                  f"is {gender!r}; model files there: {found or 'none'}): {hint}")
 
 
 def _array_shapes(path: Path) -> dict[str, tuple]:
@@ -82,6 +115,21 @@ def check_model_file(path: Path) -> None:
     if problems:
         raise SmplxModelError(f"{path} is not a SMPL-X model file: {'; '.join(problems)}. "
                               f"{_WHERE_FROM}.")
+
+
+def sanitized_copy(path: Path, folder: Path) -> Path:
+    """``folder/model.npz`` holding only ``REQUIRED_KEYS`` of ``path``, read without pickle.
+
+    ``smplx.SMPLX`` loads its file with ``allow_pickle=True`` and touches every array, so a
+    user's file (real ones carry pickled extras such as ``joint2num``) never reaches it."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: np.asarray(data[key]) for key in REQUIRED_KEYS}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
+        raise SmplxModelError(f"{path}: cannot read its plain arrays ({error})") from None
+    copy = folder / "model.npz"
+    np.savez(copy, **arrays)
+    return copy
 
 
 def _shape_problems(shapes: dict[str, tuple]) -> list[str]:
@@ -121,10 +169,16 @@ class SmplxBodyModel(BodyModel):
         check_model_file(path)
         self.cfg = cfg
         self.model_file = path
-        self.smplx = smplx.SMPLX(str(path), gender=cfg.gender, num_betas=cfg.num_betas,
-                                 use_pca=False, flat_hand_mean=False, ext="npz")
+        with tempfile.TemporaryDirectory(prefix="bedlamcc-smplx-") as folder, \
+                contextlib.redirect_stdout(io.StringIO()):  # smplx prints its own warnings
+            self.smplx = smplx.SMPLX(str(sanitized_copy(path, Path(folder))), gender=cfg.gender,
+                                     num_betas=cfg.num_betas, use_pca=False,
+                                     flat_hand_mean=False, ext="npz")
         self._lbs = smplx.lbs.lbs
         self.num_betas = self.smplx.num_betas
+        if self.num_betas < cfg.num_betas:
+            self.notes.append(f"{path.name} has {self.num_betas} shape components: "
+                              f"body.smplx.num_betas={cfg.num_betas} uses {self.num_betas}")
         self.faces = np.asarray(self.smplx.faces, np.int32)
         self.vertex_part = JOINT_PART[self.smplx.lbs_weights.argmax(1).cpu().numpy()]
         self.uv = None
