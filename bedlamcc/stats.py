@@ -108,28 +108,54 @@ def distribution_tests(cfg: DatasetConfig, rows: list[dict]) -> dict:
     return tests
 
 
+LOG_AXES = ("camera distance (m)", "label Tz (m)")
+
+
 def plot_histograms(rows: list[dict], cfg: DatasetConfig, out_dir: Path) -> None:
-    """One figure of histograms of the sampled quantities, and the Tz CDF."""
+    """One figure of histograms of the sampled quantities (the intended distribution drawn
+    over those the config draws directly), and the Tz CDF."""
+    reference = reference_draws(cfg)
     quantities = {
-        "Tz (m)": [r["tz"] for r in rows],
-        "f (mm)": [r["camera"]["f_mm"] for r in rows],
-        "f (px)": [r["camera"]["f_px"] for r in rows],
-        "f / Tz (mm/m)": [r["camera"]["f_mm"] / r["tz"] for r in rows],
-        "azimuth (deg)": [r["camera"]["azimuth_deg"] for r in rows],
-        "polar (deg)": [r["camera"]["polar_deg"] for r in rows],
+        "camera distance (m)": ([r["camera"]["distance"] for r in rows], reference["distance"]),
+        "label Tz (m)": ([r["tz"] for r in rows], None),
+        "f (mm)": ([r["camera"]["f_mm"] for r in rows], reference["f_mm"]),
+        "f (px)": ([r["camera"]["f_px"] for r in rows], None),
+        "azimuth (deg)": ([r["camera"]["azimuth_deg"] for r in rows], None),
+        "polar (deg)": ([r["camera"]["polar_deg"] for r in rows], None),
     }
     fig, axes = plt.subplots(3, 3, figsize=(13, 11))
-    for ax, (name, values) in zip(axes.flat, quantities.items()):
-        ax.hist(values, bins=30, color="#4477aa")
-        ax.set_title(name)
+    for ax, (name, (values, intended)) in zip(axes.flat, quantities.items()):
+        _histogram(ax, name, np.asarray(values, float), intended)
     _bar(axes.flat[6], Counter(r["camera"]["target_bone"] for r in rows), "target bone")
     _bar(axes.flat[7], Counter(r["lighting"]["hdri"] for r in rows), "HDRI")
     _phenotypes(axes.flat[8], rows)
-    fig.suptitle(f"{cfg.name}: {len(rows)} samples")
+    fig.suptitle(f"{cfg.name}: {len(rows)} samples (camera distance = the drawn sphere radius; "
+                 f"label Tz = pelvis depth, not drawn)")
     fig.tight_layout()
     fig.savefig(out_dir / "distributions.png", dpi=80)
     plt.close(fig)
     _tz_cdf(rows, cfg, out_dir)
+
+
+def _histogram(ax, name: str, values: np.ndarray, intended: np.ndarray | None) -> None:
+    """Histogram of ``values`` as a density, log-binned for distances, with the intended
+    distribution's density (fresh draws of the config's sampler) drawn over it."""
+    low, high = values.min(), values.max()
+    if intended is not None:
+        low, high = min(low, intended.min()), max(high, intended.max())
+    log = name in LOG_AXES and low > 0
+    bins = np.geomspace(low, high, 31) if log else np.linspace(low, high, 31)
+    if high <= low:
+        bins = 10
+    ax.hist(values, bins=bins, density=True, color="#4477aa", label="dataset")
+    if intended is not None:
+        ax.hist(intended, bins=bins, density=True, histtype="step", color="#cc3311",
+                linewidth=1.5, label="intended (config)")
+        ax.legend(fontsize=8)
+    if log:
+        ax.set_xscale("log")
+    ax.set_xlabel(name)
+    ax.set_ylabel("density")
 
 
 def _bar(ax, counts: Counter, title: str) -> None:
@@ -149,16 +175,22 @@ def _phenotypes(ax, rows: list[dict]) -> None:
 
 
 def _tz_cdf(rows: list[dict], cfg: DatasetConfig, out_dir: Path) -> None:
-    """Empirical CDF of Tz against the intended distance CDF (the paper's supplement figure)."""
+    """Empirical CDFs of the label Tz and of the drawn camera distance, against the config's
+    distance distribution (the paper's supplement plots this figure for its distance)."""
     tz = np.sort([r["tz"] for r in rows])
+    distance = np.sort([r["camera"]["distance"] for r in rows])
     reference = np.sort(reference_draws(cfg)["distance"])
+    steps = np.arange(1, len(rows) + 1) / len(rows)
     fig, ax = plt.subplots(figsize=(6, 4))
-    ax.plot(reference, np.linspace(0, 1, len(reference)), label="intended (config)", color="#999999")
-    ax.step(tz, np.arange(1, len(tz) + 1) / len(tz), where="post", label="dataset Tz", color="#cc3311")
+    ax.plot(reference, np.linspace(0, 1, len(reference)), label="camera distance, config",
+            color="#999999", linewidth=3)
+    ax.step(distance, steps, where="post", label="camera distance, dataset", color="#4477aa")
+    ax.step(tz, steps, where="post", label="label Tz (pelvis depth), dataset", color="#cc3311")
     ax.set_xscale("log")
-    ax.set_xlabel("Tz (m)")
+    ax.set_xlabel("metres")
     ax.set_ylabel("CDF")
-    ax.legend()
+    ax.set_title("camera distance (drawn) and label Tz (follows from the aim)", fontsize=9)
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out_dir / "tz_cdf.png", dpi=100)
     plt.close(fig)

@@ -8,7 +8,7 @@ splits: {train: 0.9, val: 0.05, test: 0.05}
 camera:
   sensor_mm: 36.0                 # 36 x 36 mm sensor
   distance:
-    kind: inverse_mixture         # 1/Tz uniform per band
+    kind: inverse_mixture         # 1/d uniform per band, d = camera distance (sphere radius; the paper calls it Tz)
     near_fraction: 0.8
     near: [0.3, 1.2]              # metres
     far: [1.2, 10.0]
@@ -23,7 +23,7 @@ camera:
     offset_z: 0.0
     noise: {kind: gaussian, scale: 0.05, per_distance: false}
   focal:
-    mm_per_m: 15.0                # f_d = 15 mm x Tz / 1 m
+    mm_per_m: 15.0                # f_d = 15 mm x d / 1 m (d: the drawn camera distance, not the label tz)
     jitter: [0.7, 1.3]            # f = U(0.7, 1.3) x f_d
 lighting:
   hdri_dir: null                  # null: the 8 CC0 HDRIs inside the bpy wheel
