@@ -1,8 +1,13 @@
-"""Training checkpoints: atomic writes, discovery and pruning, random-number-generator state.
+"""Training checkpoints: atomic writes, checked reads, discovery and pruning, RNG state, and
+the trained model of a checkpoint (for evaluation and inference alike).
 
 A run folder keeps ``checkpoints/step_{step:08d}.pt``; each file is written to a temporary name,
 flushed to disk and renamed, so a crash never leaves a truncated checkpoint under a real name.
 Files hold only tensors and plain Python values and are read with ``weights_only=True``.
+Contents (format version 2, docs/CONTRACTS.md): ``format_version``, ``task`` ("tz", "pose"),
+``step``, ``model``, ``optimizer``, ``scheduler``, ``config``, ``rng`` (one state per rank),
+``world_size``. Version 1 files (no ``format_version`` / ``task``) are F^Tz checkpoints.
+Anything unusable raises ``CheckpointError`` naming the file.
 """
 from __future__ import annotations
 
@@ -10,15 +15,27 @@ import os
 import random
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
+from bedlamcc.errors import CheckpointError
+
+if TYPE_CHECKING:
+    from torch import nn
+
+    from blade.tasks.base import Task
+
 CHECKPOINT_DIR = "checkpoints"
 CHECKPOINT_NAME = re.compile(r"^step_(\d{8})\.pt$")
+FORMAT_VERSION = 2
+LEGACY_TASK = "tz"  # the task of version-1 checkpoints, written before tasks existed
+REQUIRED_KEYS = ("step", "model", "config")
 
 
 def checkpoint_path(run_dir: str | Path, step: int) -> Path:
+    """Where the checkpoint of ``step`` goes: ``RUN/checkpoints/step_{step:08d}.pt``."""
     return Path(run_dir) / CHECKPOINT_DIR / f"step_{step:08d}.pt"
 
 
@@ -34,9 +51,61 @@ def save_checkpoint(path: str | Path, state: dict) -> None:
     os.replace(tmp, path)
 
 
-def load_checkpoint(path: str | Path) -> dict:
-    """A checkpoint's state dict, tensors on the CPU."""
-    return torch.load(Path(path), map_location="cpu", weights_only=True)
+def _first_line(error: BaseException, limit: int = 160) -> str:
+    text = (str(error).strip().splitlines() or [type(error).__name__])[0]
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _torch_load(path: Path) -> Any:
+    """``torch.load(weights_only=True)`` with every way a file can be unreadable as CheckpointError."""
+    if path.is_dir():
+        hint = f"; its newest checkpoint is {latest_checkpoint(path)}" if latest_checkpoint(path) else ""
+        raise CheckpointError(f"{path} is a folder, not a checkpoint file (give checkpoints/step_N.pt){hint}")
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint file")
+    if path.stat().st_size == 0:
+        raise CheckpointError(f"{path}: empty file, not a checkpoint")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:  # torch raises RuntimeError, UnpicklingError, EOFError, ... for bad files
+        raise CheckpointError(f"{path}: not a readable PyTorch checkpoint (truncated or another format): "
+                              f"{_first_line(error)}") from None
+
+
+def load_checkpoint(path: str | Path, task: str | None = None) -> dict:
+    """A checkpoint's contents (tensors on the CPU), checked to be one of ours.
+
+    ``task``: the task the caller needs; a checkpoint of another task is refused. Version-1
+    checkpoints are read as task "tz" (their ``task`` and ``format_version`` keys are filled in)."""
+    path = Path(path)
+    state = _torch_load(path)
+    if not isinstance(state, dict) or any(key not in state for key in REQUIRED_KEYS):
+        found = sorted(map(str, state))[:8] if isinstance(state, dict) else type(state).__name__
+        raise CheckpointError(f"{path}: a PyTorch file but not a blade checkpoint "
+                              f"(needs keys {list(REQUIRED_KEYS)}, found {found})")
+    if not isinstance(state["model"], dict) or not isinstance(state["config"], dict):
+        raise CheckpointError(f"{path}: not a blade checkpoint ('model' and 'config' must be mappings)")
+    version = state.setdefault("format_version", 1)
+    if not isinstance(version, int) or version > FORMAT_VERSION:
+        raise CheckpointError(f"{path}: checkpoint format {version!r} is newer than this blade's "
+                              f"({FORMAT_VERSION}); update blade")
+    theirs = state.setdefault("task", LEGACY_TASK)
+    if task is not None and theirs != task:
+        raise CheckpointError(f"{path} is a {theirs!r} checkpoint, but this command needs a {task!r} checkpoint")
+    return state
+
+
+def load_trained_model(path: str | Path, task: "Task") -> tuple["nn.Module", Any]:
+    """The trained model of a ``task`` checkpoint (CPU, eval mode) and its training config."""
+    state = load_checkpoint(path, task.name)
+    cfg = task.validate_config(state["config"], source=f"{path} config")
+    model = task.build_model(cfg, load_weights=False)
+    try:
+        model.load_state_dict(state["model"])
+    except RuntimeError as error:
+        raise CheckpointError(f"{path}: its weights do not fit the {task.name!r} model of its own config: "
+                              f"{_first_line(error)}") from None
+    return model.eval(), cfg
 
 
 def list_checkpoints(run_dir: str | Path) -> list[Path]:
@@ -48,6 +117,7 @@ def list_checkpoints(run_dir: str | Path) -> list[Path]:
 
 
 def latest_checkpoint(run_dir: str | Path) -> Path | None:
+    """The newest ``checkpoints/step_*.pt`` of a run folder, or None."""
     found = list_checkpoints(run_dir)
     return found[-1] if found else None
 

@@ -1,8 +1,10 @@
-"""Person-crop batches for F^Tz from bedlamcc shards (a torch IterableDataset).
+"""Batches for training and evaluation from bedlamcc shards (torch IterableDatasets).
 
 Pipeline per (rank, dataloader worker): shard list → split filter → this worker's share →
-shuffle buffer (training) → resume skip → decode → person crop → photometric jitter (training)
-→ batches. Only ``ShardSource`` knows the shard API (``bedlamcc.shards``); ``MemorySource``
+shuffle buffer (training) → resume skip → decode → example (the task's: for F^Tz a person
+crop with photometric jitter when training) → batches. :class:`ExampleStream` is the
+task-agnostic part; a task subclasses it with its ``example`` (``TzStream``: ``make_example``).
+Only ``ShardSource`` knows the shard API (``bedlamcc.shards``); ``MemorySource``
 serves in-memory samples (tests, benchmarks) through the same interface.
 
 Conventions: crop boxes are squares ``(x0, y0, side)`` in integer pixels of the original image,
@@ -35,6 +37,7 @@ from torch.utils.data import DataLoader, IterableDataset, default_collate, get_w
 
 from bedlamcc import shards
 from bedlamcc.errors import DatasetError
+from blade.run_config import LoopDataConfig
 from blade.train_config import AugmentConfig, DataConfig
 
 LUMA = (0.299, 0.587, 0.114)
@@ -49,6 +52,7 @@ class SampleSource(Protocol):
     def split_of(self, record: Any) -> str: ...
     def tz_of(self, record: Any) -> float: ...
     def decode(self, record: Any) -> dict: ...
+    def count(self, split: str) -> int: ...
 
 
 class ShardSource:
@@ -76,6 +80,10 @@ class ShardSource:
     def decode(self, record: dict) -> dict:
         return shards.decode_sample(record)
 
+    def count(self, split: str) -> int:
+        """Samples of ``split``, from the manifest."""
+        return int(shards.load_manifest(self.data_dir).get("splits", {}).get(split, 0))
+
 
 class MemorySource:
     """Decoded samples held in memory, grouped into pseudo-shards (lists of sample dicts)."""
@@ -97,6 +105,9 @@ class MemorySource:
 
     def decode(self, record: dict) -> dict:
         return record
+
+    def count(self, split: str) -> int:
+        return sum(s["labels"].split == split for shard in self.shards for s in shard)
 
 
 def synthetic_sample(index: int, split: str = "train", size: tuple[int, int] = (96, 128),
@@ -243,15 +254,16 @@ def shuffle_buffer(items: Iterable[Any], size: int, rng: random.Random) -> Itera
     yield from buffer
 
 
-class TzStream(IterableDataset):
-    """Batches of ``make_example`` dicts (collated) for one rank; use with ``make_loader``.
+class ExampleStream(IterableDataset):
+    """Batches of ``self.example(sample, gen)`` dicts (collated) for one rank; use with ``make_loader``.
 
-    train=True: endless (epoch after epoch, reshuffled), shuffled, augmented, full batches only;
-    ``start_batch`` resumes the stream. train=False: one ordered pass, no augmentation, last
-    batch may be short. Shards are split over rank × worker when there are enough of them,
-    records (round-robin) otherwise."""
+    train=True: endless (epoch after epoch, reshuffled), shuffled, full batches only, and
+    ``gen`` is a generator seeded per sample when ``self.augments`` (else None); ``start_batch``
+    resumes the stream. train=False: one ordered pass, ``gen`` None, last batch may be short.
+    Shards are split over rank × worker when there are enough of them, records (round-robin)
+    otherwise. Subclasses define ``example`` and may override ``augments``."""
 
-    def __init__(self, source: SampleSource, split: str, cfg: DataConfig, *, train: bool, seed: int = 0,
+    def __init__(self, source: SampleSource, split: str, cfg: LoopDataConfig, *, train: bool, seed: int = 0,
                  rank: int = 0, world_size: int = 1, start_batch: int = 0):
         super().__init__()
         self.source, self.split, self.cfg, self.train, self.seed = source, split, cfg, train, seed
@@ -287,13 +299,22 @@ class TzStream(IterableDataset):
         skipped_batches = max(0, -(-(self.start_batch - served_by) // workers))
         return self.rank * workers + served_by, self.world_size * workers, skipped_batches * self.cfg.batch_size
 
+    @property
+    def augments(self) -> bool:
+        """Whether training examples get a seeded generator for random augmentation."""
+        return False
+
+    def example(self, sample: dict, gen: torch.Generator | None) -> dict:
+        """One example (a dict of tensors and strings) from a decoded sample."""
+        raise NotImplementedError
+
     def __iter__(self) -> Iterator[dict]:
         gid, total, skip = self._position()
         batch = []
         for ordinal, record in enumerate(islice(self._records(gid, total), skip, None), start=skip):
             gen = torch.Generator().manual_seed(mix_seed(self.seed, gid, ordinal)) \
-                if self.train and self.cfg.augment.enabled else None
-            batch.append(make_example(self.source.decode(record), self.cfg, gen))
+                if self.train and self.augments else None
+            batch.append(self.example(self.source.decode(record), gen))
             if len(batch) == self.cfg.batch_size:
                 yield default_collate(batch)
                 batch = []
@@ -301,8 +322,21 @@ class TzStream(IterableDataset):
             yield default_collate(batch)
 
 
-def make_loader(stream: TzStream, num_workers: int, pin_memory: bool = False) -> DataLoader:
-    """DataLoader over a TzStream (batches are formed in the stream; workers keep their order)."""
+class TzStream(ExampleStream):
+    """F^Tz batches: ``make_example`` person crops, photometric jitter when ``cfg.augment.enabled``."""
+
+    cfg: DataConfig
+
+    @property
+    def augments(self) -> bool:
+        return self.cfg.augment.enabled
+
+    def example(self, sample: dict, gen: torch.Generator | None) -> dict:
+        return make_example(sample, self.cfg, gen)
+
+
+def make_loader(stream: ExampleStream, num_workers: int, pin_memory: bool = False) -> DataLoader:
+    """DataLoader over an ExampleStream (batches are formed in the stream; workers keep their order)."""
     return DataLoader(stream, batch_size=None, num_workers=num_workers, pin_memory=pin_memory)
 
 

@@ -1,5 +1,7 @@
 """Training configuration of F^Tz: YAML presets validated into pydantic models.
 
+The sections extend those of :mod:`blade.run_config` (what the shared loop reads).
+
 Presets live in ``configs/train/{name}.yaml`` (``tz-vits``: the paper's ViT-S at 518 px;
 ``tz-cpu``: a small model that trains on two CPU cores; ``tz-tiny``: tests). Units: metres for
 depths, pixels for image sizes, learning rates per optimiser step. Unknown keys and bad values
@@ -7,15 +9,16 @@ raise ``ConfigError`` naming the key (same helpers and messages as the dataset c
 """
 from __future__ import annotations
 
-import copy
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from pydantic import Field, field_validator, model_validator
 
-from bedlamcc.config_base import Strict, apply_override, find_preset, read_yaml, validate_model
+from bedlamcc.config_base import Strict
+from blade.presets import TRAIN_CONFIG_DIR  # noqa: F401  (re-exported)
+from blade.run_config import (RESUMABLE_KEYS, LoopDataConfig, LoopOptimConfig, RunConfig,  # noqa: F401
+                              load_run_config, preset_path, validate_run_config)
 
-TRAIN_CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "train"
 PATCH_SIZE = 14  # DINOv2 patch size in pixels
 
 
@@ -78,15 +81,11 @@ class AugmentConfig(Strict):
     noise_std: float = Field(0.02, ge=0)
 
 
-class DataConfig(Strict):
-    """Crops and loading. ``batch_size`` is per process (the global batch is × world size)."""
+class DataConfig(LoopDataConfig):
+    """Person crops (plus the loading keys of LoopDataConfig: batch size per process, workers, ...)."""
 
     crop_size: int = Field(518, gt=0, description="px, a multiple of the patch size 14")
     bbox_scale: float = Field(1.25, ge=1.0, description="square crop side / longer mask-box side")
-    batch_size: int = Field(16, gt=0)
-    num_workers: int = Field(4, ge=0)
-    shuffle_buffer: int = Field(256, ge=1, description="samples; 1 = no shuffling")
-    train_split: str = "train"
     augment: AugmentConfig = Field(default_factory=AugmentConfig)
 
     @field_validator("crop_size")
@@ -97,58 +96,28 @@ class DataConfig(Strict):
         return value
 
 
-class OptimConfig(Strict):
-    """AdamW with two parameter groups (backbone, rest), linear warm-up then cosine decay."""
+class OptimConfig(LoopOptimConfig):
+    """Peak learning rates of the two parameter groups "backbone" and "head" (the rest)."""
 
     lr_backbone: float = Field(5e-6, ge=0)
     lr_head: float = Field(5e-5, gt=0, description="neck, conv interface, decoder, output")
-    weight_decay: float = Field(0.01, ge=0)
-    betas: tuple[float, float] = (0.9, 0.999)
-    warmup_steps: int = Field(500, ge=0)
-    min_lr_ratio: float = Field(0.05, ge=0, le=1, description="final lr / peak lr")
-    grad_clip: float | None = Field(1.0, gt=0)
 
 
-class TrainConfig(Strict):
+class TrainConfig(RunConfig):
     """One F^Tz training run (steps are optimiser steps)."""
 
     name: str = "tz"
-    seed: int = 0
-    steps: int = Field(60000, gt=0)
-    checkpoint_every: int = Field(1000, gt=0)
-    keep_checkpoints: int = Field(3, ge=1)
-    log_every: int = Field(10, gt=0)
-    device: Literal["auto", "cpu", "cuda"] = "auto"
-    precision: Literal["fp32", "bf16"] = Field("fp32", description="bf16 autocast on CUDA only")
     model: ModelConfig = Field(default_factory=ModelConfig)
     data: DataConfig = Field(default_factory=DataConfig)
     optim: OptimConfig = Field(default_factory=OptimConfig)
 
 
-# Keys that may change when a run resumes (they do not change what the next step computes).
-RESUMABLE_KEYS = ("steps", "checkpoint_every", "keep_checkpoints", "log_every")
-
-
-def preset_path(name_or_path: str | Path) -> Path:
-    """A YAML path, or the preset ``configs/train/{name}.yaml``."""
-    return find_preset(name_or_path, TRAIN_CONFIG_DIR, what="training preset")
-
-
 def validate_train_config(data: dict[str, Any], source: str = "training config") -> TrainConfig:
     """Validate a mapping; raises ConfigError with one line per problem, naming the key."""
-    return validate_model(TrainConfig, data, source)
+    return validate_run_config(TrainConfig, data, source)
 
 
 def load_train_config(config: str | Path | TrainConfig | dict,
                       overrides: list[str] | None = None) -> TrainConfig:
     """A TrainConfig from a preset name, YAML path, mapping or TrainConfig, plus ``a.b=v`` overrides."""
-    if isinstance(config, TrainConfig):
-        data, source = config.model_dump(), "training config"
-    elif isinstance(config, dict):
-        data, source = copy.deepcopy(config), "training config"
-    else:
-        path = preset_path(config)
-        data, source = read_yaml(path), str(path)
-    for assignment in overrides or []:
-        apply_override(data, assignment)
-    return validate_train_config(data, source)
+    return load_run_config(TrainConfig, config, overrides)

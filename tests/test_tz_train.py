@@ -16,7 +16,10 @@ from blade.data import (CropBox, MemorySource, TzStream, crop_resize, make_examp
 from blade.eval_tz import add_eval_tz_args, constant_baseline, eval_tz, run_eval_tz
 from blade.models.tz_net import TzNet
 from blade.train_config import load_train_config
-from blade.train_tz import add_train_tz_args, build_optimizer, relative_depth_loss, run_train_tz, train_tz
+from blade.losses import relative_depth_loss
+from blade.tasks.tz import TZ
+from blade.train_tz import add_train_tz_args, run_train_tz, train_tz
+from blade.training import build_optimizer
 from tests.helpers import fake_labels
 
 
@@ -97,7 +100,7 @@ def test_few_steps_lower_the_loss(cfg):
     torch.manual_seed(0)
     model = TzNet(cfg.model)
     batch = next(iter(TzStream(memory_source(), "train", cfg.data, train=False)))
-    optimizer = build_optimizer(model, cfg.optim)
+    optimizer = build_optimizer(TZ.param_groups(model, cfg.optim), cfg.optim)
     losses = []
     for _ in range(8):
         loss = relative_depth_loss(model(batch["image"]), batch["tz"])

@@ -1,0 +1,65 @@
+"""F^Tz as a task of the shared loop: pelvis depth Tz (m) from a person crop.
+
+Model: :class:`blade.models.tz_net.TzNet` (crops (B, 3, S, S) in [0, 1] -> Tz (B,) m).
+Examples: :func:`blade.data.make_example` (mask box × ``data.bbox_scale``, resized to
+``data.crop_size``), batched by :class:`blade.data.TzStream`. Loss:
+:func:`blade.losses.relative_depth_loss`. Parameter groups: "head" (neck, conv interface,
+decoder, output; ``optim.lr_head``) then "backbone" (DINOv2; ``optim.lr_backbone``, absent
+when frozen). Evaluation metrics: :mod:`blade.eval_tz`.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from blade.data import SampleSource, TzStream
+from blade.losses import relative_depth_loss
+from blade.train_config import OptimConfig, TrainConfig, load_train_config, validate_train_config
+
+
+class TzTask:
+    """The F^Tz task (see the module docstring); use the instance :data:`TZ`."""
+
+    name = "tz"
+    loss_parts: tuple[str, ...] = ()
+
+    def load_config(self, config: str | Path | dict | TrainConfig,
+                    overrides: list[str] | None = None) -> TrainConfig:
+        return load_train_config(config, overrides)
+
+    def validate_config(self, data: dict[str, Any], source: str) -> TrainConfig:
+        return validate_train_config(data, source)
+
+    def build_model(self, cfg: TrainConfig, load_weights: bool) -> nn.Module:
+        from blade.models.tz_net import build_tz_net
+
+        return build_tz_net(cfg.model, load_weights=load_weights)
+
+    def param_groups(self, model: nn.Module, optim_cfg: OptimConfig) -> list[dict]:
+        backbone = [p for p in model.backbone.parameters() if p.requires_grad]
+        backbone_ids = {id(p) for p in model.backbone.parameters()}
+        head = [p for p in model.parameters() if id(p) not in backbone_ids and p.requires_grad]
+        groups = [{"name": "head", "params": head, "lr": optim_cfg.lr_head}]
+        if backbone:
+            groups.append({"name": "backbone", "params": backbone, "lr": optim_cfg.lr_backbone})
+        return groups
+
+    def make_stream(self, source: SampleSource, split: str, cfg: TrainConfig, *, train: bool,
+                    seed: int = 0, rank: int = 0, world_size: int = 1, start_batch: int = 0) -> TzStream:
+        return TzStream(source, split, cfg.data, train=train, seed=seed, rank=rank,
+                        world_size=world_size, start_batch=start_batch)
+
+    def step(self, model: nn.Module, batch: dict, device: torch.device) -> tuple[torch.Tensor, dict]:
+        tz = model(batch["image"].to(device, non_blocking=True))
+        return relative_depth_loss(tz.float(), batch["tz"].to(device)), {}
+
+    @torch.no_grad()
+    def predict(self, model: nn.Module, batch: dict, device: torch.device) -> torch.Tensor:
+        """Predicted Tz (B,) in metres, on the CPU, float64 (model in eval mode)."""
+        return model(batch["image"].to(device)).cpu().double()
+
+
+TZ = TzTask()
