@@ -1,36 +1,212 @@
-"""``blade`` command line: train-tz, eval-tz, solve-camera.
+"""blade command line: train-tz, eval-tz, solve-camera.
 
-Bad input is reported as one clear line (exit code 2) instead of a traceback.
+Every parser lives here and imports nothing heavy: torch, transformers and the commands' modules
+are imported when a command runs, so ``blade --help`` answers at once. One flag per meaning
+(``--data`` the dataset folder, ``--out`` the output folder, ``--limit`` how many samples to
+use); older spellings still parse but are not shown. Bad input (any ``BedlamError``) is
+reported as one clear line with exit code 2 instead of a traceback.
 """
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
+
+from bedlamcc.errors import BedlamError, ConfigError  # light: no torch
+
+SPLITS = ("train", "val", "test")
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows "(default: X)" after every option that has a default; required options and options
+    whose help states their default themselves are left as written."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if ("%(default)" in text or action.required or default is None or default is argparse.SUPPRESS
+                or default is False or default == []):
+            return text
+        return text + " (default: %(default)s)"
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("bedlamcc")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _hidden_alias(parser: argparse.ArgumentParser, *flags: str, dest: str, **kwargs) -> None:
+    """Old spellings of an option: they parse into ``dest`` but are not listed in --help."""
+    parser.add_argument(*flags, dest=dest, default=argparse.SUPPRESS, help=argparse.SUPPRESS, **kwargs)
+
+
+def _add_data(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--data", required=True, metavar="DIR",
+                        help="bedlamcc dataset folder (manifest.json + shards; bedlamcc generate --out)")
+    _hidden_alias(parser, "--dataset", "--data-dir", dest="data")
+
+
+def _add_limit(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument("--limit", type=positive_int, default=None, metavar="N",
+                        help=f"{what} only the first N samples of the split (default: all)")
+    _hidden_alias(parser, "--num-samples", "--max-samples", dest="limit", type=positive_int)
+
+
+def _add_split(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--split", default="test", choices=SPLITS, help="dataset split")
+
+
+# --- train-tz ----------------------------------------------------------------------------------
+
+def add_train_tz_args(parser: argparse.ArgumentParser) -> None:
+    from blade.presets import train_preset_names
+
+    parser.add_argument("--config", default="tz-cpu", metavar="PRESET|YAML",
+                        help=f"training preset ({', '.join(train_preset_names())}; in configs/train/) "
+                             "or a YAML file")
+    _add_data(parser)
+    parser.add_argument("--out", required=True, metavar="RUN",
+                        help="run folder; a run holding checkpoints resumes from the newest")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a config key, e.g. --set optim.lr_head=1e-4 (repeatable; default: none)")
+
+
+def run_train_tz(args: argparse.Namespace) -> int:
+    """Train (or resume) F^Tz; the loop prints the summary (steps, time, loss, checkpoint)."""
+    from blade.data import ShardSource
+    from blade.tasks.tz import TZ
+    from blade.training import train
+
+    cfg = TZ.load_config(args.config, args.overrides)
+    train(TZ, cfg, ShardSource(args.data), args.out)
+    return 0
+
+
+# --- eval-tz -----------------------------------------------------------------------------------
+
+def add_eval_tz_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--checkpoint", required=True, metavar="FILE", help="a RUN/checkpoints/step_N.pt of train-tz")
+    _add_data(parser)
+    _add_split(parser)
+    _add_limit(parser, "evaluate")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="report folder (default: RUN/eval/SPLIT-step_N, next to the checkpoint's run)")
+    parser.add_argument("--batch-size", type=positive_int, default=None, metavar="B",
+                        help="samples per batch (default: the checkpoint's training batch size)")
+    parser.add_argument("--workers", type=int, default=0, metavar="K", help="dataloader worker processes")
+    parser.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"), help="where the model runs")
+
+
+def run_eval_tz(args: argparse.Namespace) -> int:
+    """Evaluate, print the Markdown table and where the files went."""
+    from blade.eval_tz import eval_tz, markdown
+
+    report = eval_tz(args.checkpoint, args.data, args.split, args.out, batch_size=args.batch_size,
+                     num_workers=args.workers, device=args.device, limit=args.limit)
+    print(markdown(report))
+    print(f"written to {report['out_dir']}")
+    return 0
+
+
+# --- solve-camera ------------------------------------------------------------------------------
+
+def add_solve_camera_args(parser: argparse.ArgumentParser) -> None:
+    _add_data(parser)
+    _add_split(parser)
+    parser.add_argument("--tz", default="gt", metavar="SOURCE",
+                        help="pelvis depth given to the solvers: gt | noisy:SIGMA (relative, e.g. noisy:0.1) "
+                             "| a F^Tz checkpoint file")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="report folder (default with a checkpoint: RUN/camera/SPLIT-step_N; "
+                             "required with gt and noisy:SIGMA)")
+    _add_limit(parser, "solve")
+
+
+def tz_source_of(text: str):
+    """'gt', 'noisy:S' or a checkpoint path turned into the solver's Tz source."""
+    if text == "gt":
+        return text
+    if text.startswith("noisy:"):
+        try:
+            sigma = float(text.split(":", 1)[1])
+        except ValueError:
+            sigma = -1.0
+        if not sigma >= 0:
+            raise ConfigError(f"--tz {text!r}: SIGMA must be a number >= 0, e.g. noisy:0.1")
+        return text
+    if not (Path(text).exists() or text.endswith(".pt")):
+        raise ConfigError(f"--tz {text!r} is neither gt, noisy:SIGMA nor a checkpoint file")
+    from blade.predict import tz_predictor
+    return tz_predictor(text)
+
+
+def _camera_out(args: argparse.Namespace) -> Path:
+    """--out, or RUN/camera/SPLIT-step_N[-firstN] for a checkpoint (never the dataset folder)."""
+    if args.out:
+        return Path(args.out)
+    if args.tz == "gt" or args.tz.startswith("noisy:"):
+        raise ConfigError(f"--out is required with --tz {args.tz} (a report folder; it is never "
+                          f"written into the dataset folder)")
+    from blade.report import default_report_dir
+    return default_report_dir(args.tz, "camera", args.split, args.limit)
+
+
+def run_solve_camera(args: argparse.Namespace) -> int:
+    """Solve f and T on a split with every method; print the table and where the files went."""
+    import itertools
+
+    from tqdm import tqdm
+
+    from bedlamcc.shards import iter_samples, load_manifest, load_topology
+    from blade.solve_camera import solve_dataset, write_report
+
+    data = Path(args.data)
+    tz_source = tz_source_of(args.tz)
+    out = _camera_out(args)
+    topology = load_topology(data)
+    count = load_manifest(data).get("splits", {}).get(args.split, 0)
+    samples = tqdm(itertools.islice(iter_samples(data, args.split), args.limit), desc=f"solve-camera {args.split}",
+                   total=min(count, args.limit or count), unit="sample", dynamic_ncols=True)
+    results = solve_dataset(samples, topology["faces"], topology["vertex_part"], tz_source=tz_source)
+    paths = write_report(results, out)
+    print((out / "camera_report.md").read_text())
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+COMMANDS = (
+    ("train-tz", "train the pelvis-depth network F^Tz (resumes a run folder)", add_train_tz_args, run_train_tz),
+    ("eval-tz", "evaluate F^Tz on a split (E_Tz, E_1/Tz per depth band, against a constant)",
+     add_eval_tz_args, run_eval_tz),
+    ("solve-camera", "solve f and T by silhouette alignment, against the heuristic cameras",
+     add_solve_camera_args, run_solve_camera),
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from blade.eval_tz import add_eval_tz_args, run_eval_tz
-    from blade.solve_camera_cli import add_solve_camera_args, run_solve_camera
-    from blade.train_tz import add_train_tz_args, run_train_tz
-
-    parser = argparse.ArgumentParser(prog="blade", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    commands = (
-        ("train-tz", "train the pelvis-depth network F^Tz", add_train_tz_args, run_train_tz),
-        ("eval-tz", "evaluate F^Tz on a split (E_Tz, E_1/Tz per depth band)", add_eval_tz_args, run_eval_tz),
-        ("solve-camera", "solve f and T by silhouette alignment against the heuristics",
-         add_solve_camera_args, run_solve_camera),
-    )
-    for name, help_text, add_args, run in commands:
-        command = sub.add_parser(name, help=help_text)
+    parser = argparse.ArgumentParser(prog="blade", description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, help_text, add_args, run in COMMANDS:
+        command = sub.add_parser(name, help=help_text, description=help_text, formatter_class=HelpFormatter)
         add_args(command)
         command.set_defaults(func=run)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    from bedlamcc.errors import BedlamError
-
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)

@@ -19,6 +19,7 @@ from bedlamcc.shards import iter_samples, load_topology
 from bedlamcc.stats import dataset_stats
 from bedlamcc.verify import verify_dataset
 from blade.eval_tz import eval_tz
+from blade.report import ReportWriter
 from blade.solve_camera import solve_dataset, write_report
 from blade.train_tz import train_tz
 
@@ -82,9 +83,7 @@ Quickstart preset (`configs/quickstart.yaml`), rendered with Blender Cycles on t
 
 ![overlays](camera/camera_overlays.png)
 """
-    path = out / "report.md"
-    path.write_text(text)
-    return path
+    return ReportWriter(out).markdown("report.md", text)
 
 
 def main(argv=None) -> None:

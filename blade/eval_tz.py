@@ -5,24 +5,25 @@ median, over all samples and per band of true depth [0.1, 0.3), [0.3, 0.6), [0.6
 [3, 10] m.
 Baseline: the constant c minimising mean |c - Tz| / Tz over the train split, i.e. the median of
 the train Tz weighted by 1/Tz. Writes ``tz_eval.json``, ``tz_eval.md``, ``tz_predictions.csv``
-and ``tz_scatter.png`` (predicted vs true Tz, log axes) to the output folder.
+and ``tz_scatter.png`` (predicted vs true Tz, log axes) to the output folder, by default
+``RUN/eval/{split}-step_N`` in the checkpoint's run folder (:func:`blade.report.default_report_dir`).
 """
 from __future__ import annotations
 
-import argparse
-import csv
-import json
+import math
+from itertools import islice
 from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
-from bedlamcc.errors import DatasetError
-from blade.checkpoint import load_checkpoint
+from bedlamcc.errors import ConfigError, DatasetError
+from blade.checkpoint import load_trained_model
 from blade.data import SampleSource, ShardSource, TzStream, make_loader, split_tz_values
 from blade.metrics import depth_error, inverse_depth_error
-from blade.models.tz_net import TzNet, build_tz_net
-from blade.train_config import TrainConfig, validate_train_config
+from blade.report import ReportWriter, default_report_dir, fmt, markdown_table
+from blade.tasks.tz import TZ
 
 # metres; the last includes its top. 0.1-0.3: Tz below the 0.3 m sphere radius, where a close
 # camera aims above the pelvis (the paper's bands start at 0.3 m).
@@ -59,47 +60,51 @@ def error_table(tz: np.ndarray, tz_gt: np.ndarray) -> dict[str, dict]:
     return table
 
 
-@torch.no_grad()
-def predict(model: TzNet, stream: TzStream, num_workers: int, device: torch.device) -> tuple[list[str], np.ndarray, np.ndarray]:
-    """(keys, predicted Tz, true Tz) over one pass of ``stream``."""
+def predict(model: torch.nn.Module, stream: TzStream, num_workers: int, device: torch.device,
+            limit: int | None = None) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """(keys, predicted Tz, true Tz) over one pass of ``stream`` (the first ``limit`` samples), m."""
     model.eval().to(device)
     keys, preds, truths = [], [], []
-    for batch in make_loader(stream, num_workers):
-        preds.append(model(batch["image"].to(device)).cpu().double())
+    total = min(limit, stream.source.count(stream.split)) if limit else stream.source.count(stream.split)
+    batches = make_loader(stream, num_workers)
+    if limit is not None:
+        batches = islice(batches, math.ceil(limit / stream.cfg.batch_size))
+    for batch in tqdm(batches, total=math.ceil(total / stream.cfg.batch_size), desc=f"eval-tz {stream.split}",
+                      unit="batch", dynamic_ncols=True):
+        preds.append(TZ.predict(model, batch, device))
         truths.append(batch["tz"].double())
         keys += list(batch["key"])
     if not keys:
         raise DatasetError(f"no {stream.split!r} samples to evaluate")
-    return keys, torch.cat(preds).numpy(), torch.cat(truths).numpy()
+    keys = keys[:limit] if limit else keys
+    return keys, torch.cat(preds).numpy()[:len(keys)], torch.cat(truths).numpy()[:len(keys)]
 
 
 def markdown(report: dict) -> str:
     """The report's tables as Markdown (errors: E_Tz in m, E_1/Tz in 1/m)."""
-    lines = [f"# F^Tz on split `{report['split']}` ({report['num_samples']} samples)", "",
-             f"Constant baseline: Tz = {report['constant_tz']:.3f} m (from the train split).", ""]
+    title = (f"# F^Tz on split `{report['split']}` ({report['num_samples']} samples)\n\n"
+             f"Constant baseline: Tz = {fmt(report['constant_tz'])} m (from the train split).\n\n")
     header = ["band (m)", "n"] + [f"{m} {s} ({who})" for m in METRICS for s in ("mean", "median")
                                   for who in ("model", "const")]
-    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    rows = []
     for band, row in report["model"].items():
-        cells = [band, str(row["n"])]
+        cells = [band, row["n"]]
         for metric in METRICS:
             for stat in ("mean", "median"):
                 for who in ("model", "constant"):
                     value = report[who][band][metric]
-                    cells.append("–" if value is None else f"{value[stat]:.4f}")
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+                    cells.append(None if value is None else value[stat])
+        rows.append(cells)
+    return title + markdown_table(header, rows)
 
 
-def scatter_plot(tz: np.ndarray, tz_gt: np.ndarray, constant: float, path: Path) -> None:
-    """Predicted vs true Tz, log-log, with the identity and the constant baseline."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def scatter_plot(tz: np.ndarray, tz_gt: np.ndarray, constant: float):
+    """Predicted vs true Tz, log-log, with the identity and the constant baseline (a Figure)."""
+    from matplotlib.figure import Figure
     from matplotlib.ticker import NullFormatter
 
-    fig, ax = plt.subplots(figsize=(5, 5))
+    fig = Figure(figsize=(5, 5))
+    ax = fig.subplots()
     low, high = min(tz.min(), tz_gt.min()) * 0.9, max(tz.max(), tz_gt.max()) * 1.1
     ax.scatter(tz_gt, tz, s=4, alpha=0.5, label="$F^{Tz}$")
     ax.plot([low, high], [low, high], "k--", lw=1, label="Tz = Tz_gt")
@@ -112,68 +117,41 @@ def scatter_plot(tz: np.ndarray, tz_gt: np.ndarray, constant: float, path: Path)
         axis.set_minor_formatter(NullFormatter())
     ax.legend(loc="upper left")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return fig
 
 
-def load_tz_model(checkpoint: str | Path) -> tuple[TzNet, TrainConfig]:
-    """The trained model of a checkpoint (CPU) and its training config."""
-    state = load_checkpoint(checkpoint)
-    cfg = validate_train_config(state["config"], source=f"{checkpoint} config")
-    model = build_tz_net(cfg.model, load_weights=False)
-    model.load_state_dict(state["model"])
-    return model, cfg
-
-
-def _write_outputs(out: Path, report: dict, keys: list[str], tz: np.ndarray, tz_gt: np.ndarray) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "tz_eval.json").write_text(json.dumps(report, indent=1) + "\n")
-    (out / "tz_eval.md").write_text(markdown(report))
-    with open(out / "tz_predictions.csv", "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["key", "tz_gt", "tz_pred"])
-        writer.writerows(zip(keys, tz_gt.round(6), tz.round(6)))
-    scatter_plot(tz, tz_gt, report["constant_tz"], out / "tz_scatter.png")
+def _write_outputs(out: Path, report: dict, keys: list[str], tz: np.ndarray, tz_gt: np.ndarray) -> ReportWriter:
+    writer = ReportWriter(out)
+    writer.json("tz_eval.json", report)
+    writer.markdown("tz_eval.md", markdown(report))
+    writer.csv("tz_predictions.csv", ["key", "tz_gt", "tz_pred"], zip(keys, tz_gt, tz))
+    writer.figure("tz_scatter.png", scatter_plot(tz, tz_gt, report["constant_tz"]))
+    return writer
 
 
 def eval_tz(checkpoint: str | Path, data_dir: str | Path | None, split: str = "test",
             out_dir: str | Path | None = None, *, source: SampleSource | None = None,
-            batch_size: int | None = None, num_workers: int = 0, device: str = "auto") -> dict:
-    """Evaluate a checkpoint on ``split``; writes the report files and returns the report.
+            batch_size: int | None = None, num_workers: int = 0, device: str = "auto",
+            limit: int | None = None) -> dict:
+    """Evaluate a checkpoint on ``split`` (its first ``limit`` samples); writes the report files
+    and returns the report.
 
-    ``out_dir`` defaults to ``RUN/eval-{split}`` next to the run's ``checkpoints/`` folder."""
-    model, cfg = load_tz_model(checkpoint)
+    ``out_dir`` defaults to ``RUN/eval/{split}-step_N[-firstLIMIT]`` in the checkpoint's run folder."""
+    if limit is not None and limit < 1:
+        raise ConfigError(f"--limit must be at least 1, got {limit}")
+    model, cfg = load_trained_model(checkpoint, TZ)
     source = source or ShardSource(data_dir)
     data_cfg = cfg.data.model_copy(update={"batch_size": batch_size or cfg.data.batch_size})
     stream = TzStream(source, split, data_cfg, train=False)
     use_cuda = device == "cuda" or (device == "auto" and torch.cuda.is_available())
-    keys, tz, tz_gt = predict(model, stream, num_workers, torch.device("cuda" if use_cuda else "cpu"))
+    keys, tz, tz_gt = predict(model, stream, num_workers, torch.device("cuda" if use_cuda else "cpu"), limit)
     train_tz = split_tz_values(source, cfg.data.train_split)
     if train_tz.size == 0:
         raise DatasetError(f"no {cfg.data.train_split!r} samples for the constant baseline")
     constant = constant_baseline(train_tz)
     report = {"checkpoint": str(checkpoint), "split": split, "num_samples": len(keys), "constant_tz": constant,
               "model": error_table(tz, tz_gt), "constant": error_table(np.full_like(tz_gt, constant), tz_gt)}
-    out = Path(out_dir) if out_dir else Path(checkpoint).resolve().parent.parent / f"eval-{split}"
+    out = Path(out_dir) if out_dir else default_report_dir(checkpoint, "eval", split, limit)
     _write_outputs(out, report, keys, tz, tz_gt)
     report["out_dir"] = str(out)
     return report
-
-
-def add_eval_tz_args(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``blade eval-tz``."""
-    parser.add_argument("--checkpoint", required=True, help="a checkpoints/step_*.pt of train-tz")
-    parser.add_argument("--data", required=True, help="bedlamcc dataset folder")
-    parser.add_argument("--split", default="test", choices=("train", "val", "test"))
-    parser.add_argument("--out", default=None, help="output folder (default: RUN/eval-SPLIT)")
-    parser.add_argument("--batch-size", type=int, default=None)
-    parser.add_argument("--workers", type=int, default=0, help="dataloader workers")
-
-
-def run_eval_tz(args: argparse.Namespace) -> int:
-    """``blade eval-tz``: evaluate, print the Markdown table and where the files went."""
-    report = eval_tz(args.checkpoint, args.data, args.split, args.out,
-                     batch_size=args.batch_size, num_workers=args.workers)
-    print(markdown(report))
-    print(f"written to {report['out_dir']}")
-    return 0

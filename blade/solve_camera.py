@@ -10,17 +10,17 @@ against the GT mask and segmentation).  The principal point is the image centre 
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
+from bedlamcc.errors import ConfigError
 from blade.baselines import cliff_camera, constant_focal_camera, zolly_camera
 from blade.camera import solve_camera
 from blade.metrics import depth_error, focal_error, part_iou, rasterize_parts, translation_xy_error
+from blade.report import ReportWriter, markdown_table
 
 METHODS = {
     "blade": solve_camera,
@@ -80,7 +80,7 @@ def _tz_picker(tz_source, seed):
             return max(0.05, inputs["tz"] * (1.0 + sigma * e))
 
         return noisy
-    raise ValueError(f"unknown tz_source {tz_source!r}")
+    raise ConfigError(f"unknown Tz source {tz_source!r}: use gt, noisy:SIGMA or a checkpoint")
 
 
 def solve_dataset(
@@ -147,39 +147,34 @@ def summarize(results):
     return summary
 
 
+def markdown(results, summary) -> str:
+    """The per-method table (means and medians) as Markdown."""
+    n = len({r["key"] for r in results.rows})
+    header = ["method"] + [f"{m} {s}" for m in METRICS for s in ("mean", "median")]
+    rows = [[method] + [stats[m][s] for m in METRICS for s in ("mean", "median")] for method, stats in summary.items()]
+    return (f"# Camera solving ({n} samples, Tz from `{results.tz_source}`)\n\n"
+            "E_f relative, E_Txy and E_Tz in m, mIoU and P-mIoU in percent, seconds per image.\n\n"
+            + markdown_table(header, rows))
+
+
 def write_report(results, out_dir):
-    """Write ``camera_report.md``, ``camera_report.json`` and ``camera_overlays.png`` to out_dir.
+    """Write ``camera_report.json``, ``camera_report.md`` and ``camera_overlays.png`` to out_dir.
 
     Returns the paths written.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    writer = ReportWriter(out_dir)
     summary = summarize(results)
     n = len({r["key"] for r in results.rows})
-    paths = [out / "camera_report.json", out / "camera_report.md"]
-    report = dict(tz_source=results.tz_source, n_samples=n, summary=summary, rows=results.rows)
-    paths[0].write_text(json.dumps(report, indent=1))
-    head = "| method | " + " | ".join(f"{m} mean | {m} median" for m in METRICS) + " |"
-    lines = [
-        f"# Camera solving ({n} samples, Tz from `{results.tz_source}`)",
-        "",
-        "E_f relative, E_Txy and E_Tz in m, mIoU and P-mIoU in percent, seconds per image.",
-        "",
-        head,
-        "|" + "---|" * (1 + 2 * len(METRICS)),
-    ]
-    for method, stats in summary.items():
-        cells = " | ".join(f"{stats[m]['mean']:.4g} | {stats[m]['median']:.4g}" for m in METRICS)
-        lines.append(f"| {method} | {cells} |")
-    paths[1].write_text("\n".join(lines) + "\n")
+    writer.json("camera_report.json", dict(tz_source=results.tz_source, n_samples=n, summary=summary,
+                                           rows=results.rows))
+    writer.markdown("camera_report.md", markdown(results, summary))
     if results.overlays:
-        paths.append(out / "camera_overlays.png")
-        _plot_overlays(results.overlays, paths[-1])
-    return paths
+        writer.figure("camera_overlays.png", _overlay_figure(results.overlays), dpi=100)
+    return writer.paths
 
 
-def _plot_overlays(overlays, path):
-    """Mask only red, silhouette only blue, both white."""
+def _overlay_figure(overlays):
+    """Mask only red, silhouette only blue, both white (a Figure)."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(3 * len(overlays), 3))
@@ -190,4 +185,4 @@ def _plot_overlays(overlays, path):
         ax.set_title(str(o["key"]), fontsize=8)
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    return fig

@@ -1,5 +1,4 @@
 """F^Tz data, training, resume and evaluation (tiny preset, CPU, seconds)."""
-import argparse
 import csv
 import json
 import shutil
@@ -13,12 +12,13 @@ from bedlamcc.shards import ShardWriter, encode_sample, sample_key, write_manife
 from blade.checkpoint import checkpoint_path, load_checkpoint
 from blade.data import (CropBox, MemorySource, TzStream, crop_resize, make_example, person_box,
                         photometric_augment, synthetic_sample)
-from blade.eval_tz import add_eval_tz_args, constant_baseline, eval_tz, run_eval_tz
+from blade.cli import main as blade_main
+from blade.eval_tz import constant_baseline, eval_tz
 from blade.models.tz_net import TzNet
 from blade.train_config import load_train_config
 from blade.losses import relative_depth_loss
 from blade.tasks.tz import TZ
-from blade.train_tz import add_train_tz_args, run_train_tz, train_tz
+from blade.train_tz import train_tz
 from blade.training import build_optimizer
 from tests.helpers import fake_labels
 
@@ -192,15 +192,19 @@ def shard_dataset(tmp_path):
 
 
 def test_train_and_eval_commands_on_real_shards(shard_dataset, tmp_path, capsys):
-    parser = argparse.ArgumentParser()
-    add_train_tz_args(parser)
-    run_train_tz(parser.parse_args(["--config", "tz-tiny", "--data", str(shard_dataset), "--out", str(tmp_path / "run"),
-                                    "--set", "steps=2"]))
-    parser = argparse.ArgumentParser()
-    add_eval_tz_args(parser)
-    run_eval_tz(parser.parse_args(["--checkpoint", str(checkpoint_path(tmp_path / "run", 2)),
-                                   "--data", str(shard_dataset)]))
+    run = tmp_path / "run"
+    assert blade_main(["train-tz", "--config", "tz-tiny", "--data", str(shard_dataset), "--out", str(run),
+                       "--set", "steps=2"]) == 0
+    summary = capsys.readouterr().out
+    assert "steps 0 -> 2" in summary and f"tensorboard --logdir {run / 'tb'}" in summary
+    assert blade_main(["eval-tz", "--checkpoint", str(checkpoint_path(run, 2)), "--data", str(shard_dataset)]) == 0
     out = capsys.readouterr().out
-    assert "2 samples" in out and "eval-test" in out
-    predictions = (tmp_path / "run" / "eval-test" / "tz_predictions.csv").read_text().splitlines()
+    report_dir = run.resolve() / "eval" / "test-step_00000002"  # in the run folder, not the dataset's
+    assert "2 samples" in out and str(report_dir) in out
+    predictions = (report_dir / "tz_predictions.csv").read_text().splitlines()
     assert [line.split(",")[:2] for line in predictions[1:]] == [[sample_key(4), "2.04"], [sample_key(9), "2.09"]]
+    assert blade_main(["eval-tz", "--checkpoint", str(checkpoint_path(run, 2)), "--data", str(shard_dataset),
+                       "--num-samples", "1"]) == 0  # the old spelling of --limit
+    assert "1 samples" in capsys.readouterr().out
+    assert (run / "eval" / "test-step_00000002-first1" / "tz_eval.md").is_file()
+    assert sorted(p.name for p in shard_dataset.iterdir()) == ["manifest.json", "shards"]
