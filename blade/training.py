@@ -253,6 +253,7 @@ def train(task: Task, cfg: RunConfig, source: SampleSource, out_dir: str | Path)
         if cfg.optim.grad_clip is not None:
             nn.utils.clip_grad_norm_(model.parameters(), cfg.optim.grad_clip)
         optimizer.step()
+        lrs = {f"lr_{g['name']}": g["lr"] for g in optimizer.param_groups}  # this step's, before the schedule moves
         scheduler.step()
         step += 1
         loss_value = _mean_over_ranks({"loss": loss}, job)["loss"]
@@ -263,8 +264,7 @@ def train(task: Task, cfg: RunConfig, source: SampleSource, out_dir: str | Path)
             if log is not None:
                 now = time.perf_counter()
                 rate = (step - tick_step) * cfg.data.batch_size * job.world_size / max(now - tick, 1e-9)
-                log.log({"step": step, "loss": loss_value, **parts, "samples_per_s": rate,
-                         **{f"lr_{g['name']}": g["lr"] for g in optimizer.param_groups}})
+                log.log({"step": step, "loss": loss_value, **parts, **lrs, "samples_per_s": rate})
                 tick, tick_step = now, step
         if step % cfg.checkpoint_every == 0 or step == cfg.steps:
             path = _save(run_dir, step, task, model, optimizer, scheduler, cfg, job)

@@ -1,8 +1,11 @@
-"""Command lines: clear one-line errors on bad input, and the camera report on real data."""
+"""Command lines: clear one-line errors on bad input, fast --help, and the camera report on real data."""
+import os
+import pickle
 import subprocess
 import sys
 
 import pytest
+import torch
 
 from bedlamcc.cli import main as bedlamcc_main
 from blade.cli import main as blade_main
@@ -26,6 +29,105 @@ def test_solve_camera_rejects_an_unknown_tz_source(capsys, tmp_path):
     code = blade_main(["solve-camera", "--data", str(tmp_path), "--tz", "oracle"])
     assert code == 2
     assert "neither gt, noisy:SIGMA nor a checkpoint" in capsys.readouterr().err
+
+
+def test_solve_camera_needs_an_out_folder_without_a_checkpoint(capsys, tmp_path):
+    assert blade_main(["solve-camera", "--data", str(tmp_path), "--tz", "gt"]) == 2
+    assert "--out is required with --tz gt" in capsys.readouterr().err
+
+
+def _write_bad_checkpoints(folder):
+    """name -> (path, words the one-line message must contain)."""
+    from blade.checkpoint import save_checkpoint
+    from blade.train_config import load_train_config
+
+    folder.mkdir()
+    cases = {}
+
+    def case(name, data, *words):
+        path = folder / name
+        if isinstance(data, bytes):
+            path.write_bytes(data)
+        elif data is not None:
+            save_checkpoint(path, data)
+        cases[name] = (path, words)
+
+    case("random.pt", os.urandom(4096), "not a readable PyTorch checkpoint")
+    case("empty.pt", b"", "empty file")
+    case("notes.txt", b"step: 4\nthis is a text file\n", "not a readable PyTorch checkpoint")
+    case("pickled.pt", pickle.dumps({"model": object}), "not a readable PyTorch checkpoint")
+    case("tensor.pt", torch.zeros(3), "not a blade checkpoint", "Tensor")
+    case("other.pt", {"weights": torch.zeros(3)}, "not a blade checkpoint", "weights")
+    case("pose.pt", {"format_version": 2, "task": "pose", "step": 5, "model": {}, "config": {}},
+         "'pose' checkpoint", "needs a 'tz' checkpoint")
+    case("misfit.pt", {"task": "tz", "step": 1, "model": {"x": torch.zeros(1)},
+                       "config": load_train_config("tz-tiny").model_dump()}, "weights do not fit")
+    case("truncated.pt", {"step": 1, "model": {"w": torch.zeros(1000)}, "config": {}})
+    (folder / "truncated.pt").write_bytes((folder / "truncated.pt").read_bytes()[:3000])
+    cases["truncated.pt"] = (folder / "truncated.pt", ("not a readable PyTorch checkpoint",))
+    (folder / "run").mkdir()
+    cases["folder"] = (folder / "run", ("is a folder",))
+    cases["missing.pt"] = (folder / "missing.pt", ("no such checkpoint file",))
+    return cases
+
+
+@pytest.fixture(scope="module")
+def bad_checkpoints(tmp_path_factory):
+    return _write_bad_checkpoints(tmp_path_factory.mktemp("ckpt") / "bad")
+
+
+BAD = ("random.pt", "empty.pt", "notes.txt", "pickled.pt", "tensor.pt", "other.pt", "pose.pt", "misfit.pt",
+       "truncated.pt", "folder", "missing.pt")
+
+
+@pytest.mark.parametrize("name", BAD)
+@pytest.mark.parametrize("command", ["eval-tz", "solve-camera"])
+def test_unusable_checkpoints_are_one_clear_line(bad_checkpoints, name, command, capsys, tmp_path):
+    path, words = bad_checkpoints[name]
+    args = (["eval-tz", "--checkpoint", str(path)] if command == "eval-tz" else ["solve-camera", "--tz", str(path)])
+    assert blade_main(args + ["--data", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert err.startswith(f"blade {command}: error: ") and str(path) in err
+    for word in words:
+        assert word in err, err
+
+
+def test_another_tasks_checkpoint_fails_cleanly_in_a_real_process(bad_checkpoints, tmp_path):
+    path, _ = bad_checkpoints["pose.pt"]
+    result = subprocess.run([sys.executable, "-m", "blade.cli", "eval-tz", "--checkpoint", str(path),
+                             "--data", str(tmp_path)], capture_output=True, text=True)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.strip().splitlines() == [
+        f"blade eval-tz: error: {path} is a 'pose' checkpoint, but this command needs a 'tz' checkpoint"]
+
+
+def test_help_imports_neither_torch_nor_transformers():
+    code = ("import sys; from blade.cli import build_parser\n"
+            "for argv in ([], ['train-tz'], ['eval-tz'], ['solve-camera']):\n"
+            "    try: build_parser().parse_args(argv + ['--help'])\n"
+            "    except SystemExit: pass\n"
+            "heavy = sorted(m for m in ('torch', 'transformers', 'numpy', 'pydantic') if m in sys.modules)\n"
+            "print('HEAVY', heavy)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert "HEAVY []" in result.stdout
+
+
+def test_help_shows_defaults_presets_and_the_version(capsys):
+    from blade.cli import build_parser
+
+    for argv, words in ((["train-tz"], ["(default: tz-cpu)", "tz-vits", "tz-tiny"]),
+                        (["eval-tz"], ["--limit", "(default: test)", "RUN/eval/SPLIT-step_N"]),
+                        (["solve-camera"], ["--limit", "(default: gt)"])):
+        with pytest.raises(SystemExit):
+            build_parser().parse_args(argv + ["--help"])
+        out = capsys.readouterr().out
+        assert all(word in out for word in words), out
+        assert "--num-samples" not in out and "(default: None)" not in out
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["--version"])
+    assert capsys.readouterr().out.startswith("blade ")
 
 
 def test_console_scripts_answer_help():
