@@ -1,6 +1,7 @@
 """Camera solver, soft rasterisers, baselines and the dataset report on a synthetic body."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -136,6 +137,7 @@ def test_solve_dataset_and_report(body, tmp_path):
     report = json.loads(paths[0].read_text())
     assert report["n_samples"] == 2 and len(report["rows"]) == 8
     assert "| blade |" in paths[1].read_text()
+    assert not re.search(r"\de[-+]\d", paths[1].read_text())  # numbers for people: no 1.041e-17
     exact = solve_dataset(samples[:1], F, part, tz_source="gt", methods=("zolly",), n_parts=6)
     assert exact.rows[0]["E_Tz"] == 0.0
     given = solve_dataset(samples[:1], F, part, tz_source=lambda sample: 1.0, methods=("zolly",), n_parts=6)
