@@ -8,13 +8,20 @@ import argparse
 import sys
 from pathlib import Path
 
-from bedlamcc.config import load_config
 from bedlamcc.errors import BedlamError
+from bedlamcc.presets import SPLITS, dataset_preset_names
+
+
+def load_config(name_or_path, overrides):
+    """``bedlamcc.config.load_config``, imported on use so that ``--help`` stays instant."""
+    from bedlamcc.config import load_config as load
+
+    return load(name_or_path, overrides)
 
 
 def _config_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", required=True, help="preset name (paper, paper-supplement, "
-                        "released-code, quickstart) or a YAML file")
+    parser.add_argument("--config", required=True, help=f"preset name ({', '.join(dataset_preset_names())}) "
+                        "or a YAML file")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a config key, e.g. camera.distance.near_fraction=0.9")
 
@@ -108,7 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
     pre = sub.add_parser("preview", help="contact sheet of samples with the mesh overlaid")
     pre.add_argument("dataset")
     pre.add_argument("--out", required=True, help="PNG file")
-    pre.add_argument("--split", default=None, choices=("train", "val", "test"))
+    pre.add_argument("--split", default=None, choices=SPLITS)
     pre.add_argument("--n", type=int, default=25, help="number of samples")
     pre.set_defaults(func=cmd_preview)
 

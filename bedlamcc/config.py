@@ -27,7 +27,7 @@ from bedlamcc.config_base import (  # noqa: F401  (re-exported for users of bedl
     validate_model,
 )
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+from bedlamcc.presets import CONFIG_DIR  # noqa: E402,F401  (re-exported)
 SPINE_BONES = SPINE_CHAIN  # the bones a camera may aim at
 
 
@@ -253,3 +253,8 @@ def config_diff(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[
         elif left != right:
             diffs.append(f"{name}: {left!r} -> {right!r}")
     return diffs
+
+
+def config_record(cfg: DatasetConfig) -> dict:
+    """The config as stored with the dataset (plain JSON types)."""
+    return cfg.model_dump(mode="json")

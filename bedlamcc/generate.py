@@ -9,9 +9,6 @@ complete and by ``bedlamcc merge`` for sliced runs.
 from __future__ import annotations
 
 import io
-import multiprocessing
-import queue
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +19,8 @@ from tqdm import tqdm
 
 from bedlamcc import __version__
 from bedlamcc.bodies import make_body_model
-from bedlamcc.config import ConfigError, DatasetConfig, config_diff
+from bedlamcc.config import ConfigError, DatasetConfig, config_diff, config_record
+from bedlamcc.executors import run_local, run_ray
 from bedlamcc.shards import (
     ShardPlan,
     atomic_write_bytes,
@@ -60,11 +58,6 @@ class GenerateSummary:
         lines.append(f"manifest: {self.manifest}" if self.manifest else
                      "slice done; run `bedlamcc merge` once every slice is complete")
         return "\n".join(lines)
-
-
-def config_record(cfg: DatasetConfig) -> dict:
-    """The config as stored with the dataset (plain JSON types)."""
-    return cfg.model_dump(mode="json")
 
 
 def prepare_output(cfg: DatasetConfig, out_dir: Path) -> str | None:
@@ -133,64 +126,6 @@ def remove_partials(out_dir: Path) -> None:
         path.unlink()
 
 
-def _drop_blender_script_paths() -> None:
-    """A parent that imported bpy passes Blender's script folders on sys.path to spawned
-    children, where they would shadow the real ``bpy`` module."""
-    sys.path[:] = [p for p in sys.path if not ("bpy" in Path(p).parts and "scripts" in Path(p).parts)]
-
-
-def run_shard_task(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None) -> dict:
-    """Render one shard in this (worker) process; bpy is imported here only."""
-    _drop_blender_script_paths()
-    from bedlamcc.render.shard_job import render_shard
-    return render_shard(cfg_data, out_dir, plan, progress=progress)
-
-
-_PROGRESS = None  # this worker's progress queue (set by the pool initializer)
-
-
-def _init_worker(progress_queue) -> None:
-    global _PROGRESS
-    _PROGRESS = progress_queue
-
-
-def _run_shard_job(job: tuple[dict, str, ShardPlan]) -> dict:
-    return run_shard_task(*job, progress=_PROGRESS)
-
-
-def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], workers: int,
-              show_progress: bool) -> list[dict]:
-    """Render ``pending`` shards on ``workers`` spawned processes, with a progress bar.
-
-    A failing shard stops the run: the pool is terminated (other shards' partial files are
-    left for the next run to clear) and the worker's error is raised here."""
-    context = multiprocessing.get_context("spawn")
-    progress_queue = context.Queue()
-    tasks_per_child = max(1, cfg.render.restart_every // cfg.shard_size)
-    jobs = [(config_record(cfg), str(out_dir), plan) for plan in pending]
-    records: list[dict] = []
-    with context.Pool(workers, initializer=_init_worker, initargs=(progress_queue,),
-                      maxtasksperchild=tasks_per_child) as pool, \
-            tqdm(total=sum(p.count for p in pending), unit="sample", disable=not show_progress,
-                 smoothing=0.1) as bar:
-        results = pool.imap_unordered(_run_shard_job, jobs)
-        while len(records) < len(jobs):
-            try:
-                records.append(results.next(timeout=0.5))
-            except multiprocessing.TimeoutError:
-                pass
-            _drain(progress_queue, bar)
-    return records
-
-
-def _drain(progress_queue, bar) -> None:
-    try:
-        while True:
-            bar.update(progress_queue.get_nowait())
-    except queue.Empty:
-        pass
-
-
 def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
              shard_range: tuple[int, int] | None = None, show_progress: bool = True,
              executor: str = "local", address: str | None = None) -> GenerateSummary:
@@ -208,7 +143,6 @@ def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
     if not pending:
         new_records = []
     elif executor == "ray":
-        from bedlamcc.ray_executor import run_ray
         new_records = run_ray(cfg, out_dir, pending, address, show_progress)
     else:
         new_records = run_local(cfg, out_dir, pending, workers, show_progress)

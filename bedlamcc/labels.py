@@ -27,6 +27,7 @@ FLAG_FIELDS = ("joints_in_front", "joints_in_image", "joints_visible")
 
 
 from bedlamcc.errors import LabelError  # noqa: F401  (re-exported)
+from bedlamcc.presets import SPLITS
 
 
 @dataclass
@@ -183,7 +184,7 @@ class SampleLabels:
             raise LabelError("camera.K and camera.R must be 3x3")
         if not (np.isfinite(self.tz) and self.tz > 0):
             raise LabelError(f"tz must be a positive depth in metres, got {self.tz!r}")
-        if self.split not in ("train", "val", "test"):
+        if self.split not in SPLITS:
             raise LabelError(f"split {self.split!r} is not one of train/val/test")
 
     @property

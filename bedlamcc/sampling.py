@@ -22,11 +22,10 @@ from bedlamcc.config import (
     SplitConfig,
     TargetConfig,
 )
+from bedlamcc.presets import SPLITS  # noqa: F401  (re-exported)
 
 STREAMS = {"body": 1, "camera": 2, "lighting": 3, "appearance": 4, "split": 5, "render": 6,
            "identity": 7, "identity_pool": 8}
-SPLITS = ("train", "val", "test")
-
 
 def rng_for(seed: int, index: int, stream: str) -> np.random.Generator:
     """The generator of one stream of one sample, seeded by (dataset seed, index, stream)."""
@@ -119,7 +118,7 @@ def sample_focal_mm(rng: np.random.Generator, cfg: FocalConfig, distance: float)
     return cfg.mm_per_m * distance * jitter, jitter
 
 
-def intrinsics(f_mm: float, sensor_mm: float, width: int, height: int) -> np.ndarray:
+def intrinsics_from_focal_mm(f_mm: float, sensor_mm: float, width: int, height: int) -> np.ndarray:
     """Pinhole K in pixels. The sensor side spans the larger image side (Blender's AUTO fit);
     square pixels; principal point at the image centre with pixel centres on integers."""
     f_px = f_mm / sensor_mm * max(width, height)

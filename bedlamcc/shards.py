@@ -30,6 +30,7 @@ import numpy as np
 import OpenEXR
 from PIL import Image
 
+from bedlamcc.atomic import atomic_write_bytes, atomic_write_json  # noqa: F401  (re-exported)
 from bedlamcc.labels import LabelError, SampleLabels
 
 SAMPLE_EXTENSIONS = ("png", "depth.exr", "seg.png", "json", "npz")
@@ -47,21 +48,6 @@ def sample_key(index: int) -> str:
 
 def shard_name(shard_index: int) -> str:
     return f"shard-{shard_index:06d}"
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as handle:
-        handle.write(data)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
-
-
-def atomic_write_json(path: Path, data: dict) -> None:
-    atomic_write_bytes(path, (json.dumps(data, indent=1, sort_keys=True) + "\n").encode())
 
 
 def encode_png(array: np.ndarray) -> bytes:

@@ -16,7 +16,7 @@ from bedlamcc.config import ConfigError, DatasetConfig
 from bedlamcc.labels import CameraLabels
 from bedlamcc.sampling import (
     aim_noise_vector,
-    intrinsics,
+    intrinsics_from_focal_mm,
     look_at,
     max_polar_above_ground,
     polar_from_unit,
@@ -176,7 +176,7 @@ def camera_candidate(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, turn:
     noise = aim_noise_vector(np.asarray(draw.noise_unit), cam.target.noise, distance)
     rotation = look_at(location, target + noise)
     width, height = cfg.render.resolution
-    K = intrinsics(draw.f_mm, cam.sensor_mm, width, height)
+    K = intrinsics_from_focal_mm(draw.f_mm, cam.sensor_mm, width, height)
     return CameraLabels(
         K=K.tolist(), R=rotation.tolist(), t=(-rotation @ location).tolist(),
         location=location.tolist(), f_px=float(K[0, 0]), f_mm=draw.f_mm,

@@ -23,6 +23,8 @@ from scipy import stats as sps  # noqa: E402
 from bedlamcc.config import DatasetConfig  # noqa: E402
 from bedlamcc.sampling import sample_distance, sample_focal_mm  # noqa: E402
 from bedlamcc.shards import iter_raw_samples, load_manifest  # noqa: E402
+from bedlamcc.presets import SPLITS  # noqa: E402
+from bedlamcc.spec import GOLDEN_ANGLE_DEG  # noqa: E402
 
 ALPHA = 0.01
 REFERENCE_DRAWS = 20_000
@@ -100,8 +102,8 @@ def distribution_tests(cfg: DatasetConfig, rows: list[dict]) -> dict:
         "f_mm": ks_row(column(lambda r: r["camera"]["f_mm"]), reference["f_mm"]),
         "focal_jitter": ks_row(column(lambda r: r["camera"]["focal_jitter"]), uniform_cdf(*camera.focal.jitter)),
         "azimuth": ks_row(column(lambda r: (r["camera"]["azimuth_deg"] - r["camera"]["azimuth_retries"]
-                                            * 137.50776405) % 360.0), uniform_cdf(*camera.azimuth_deg)),
-        "split": chi2_row(Counter(r["split"] for r in rows), cfg.splits.model_dump(include={"train", "val", "test"})),
+                                            * GOLDEN_ANGLE_DEG) % 360.0), uniform_cdf(*camera.azimuth_deg)),
+        "split": chi2_row(Counter(r["split"] for r in rows), cfg.splits.model_dump(include=set(SPLITS))),
     }
     if bone_fractions:
         tests["target_bone"] = chi2_row(bones, bone_fractions)

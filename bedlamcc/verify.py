@@ -58,7 +58,7 @@ def projected_mask(labels, faces: np.ndarray) -> np.ndarray:
     return rasterize_mask(labels.vertices_cam(), faces, labels.K, height, width)
 
 
-def mask_iou(a: np.ndarray, b: np.ndarray) -> float:
+def mask_iou_fraction(a: np.ndarray, b: np.ndarray) -> float:
     union = np.logical_or(a, b).sum()
     return float(np.logical_and(a, b).sum() / union) if union else 1.0
 
@@ -92,7 +92,7 @@ def check_sample(raw: dict, shard: dict, position: int, report: VerifyReport, fa
     for problem in flag_problems(sample):
         report.problems.append(f"{where}: {problem}")
     if check_mask and sample["labels"].bbox is not None:
-        iou = mask_iou(sample["seg"] > 0, projected_mask(sample["labels"], faces))
+        iou = mask_iou_fraction(sample["seg"] > 0, projected_mask(sample["labels"], faces))
         report.masks_checked += 1
         report.mask_ious.append(iou)
         if iou < min_iou:

@@ -22,9 +22,9 @@ import time
 import numpy as np
 import torch
 
-from blade.camera import DEFAULT_SCHEDULE, Level, image_centre, intrinsics, solve_camera
+from blade.camera import DEFAULT_SCHEDULE, Level, image_centre, intrinsics_from_focal_px, solve_camera
 from blade.metrics import rasterize_mask
-from blade.rasterize import NEAR, ContourRasterizer, gaussian_blur, project
+from blade.rasterize import NEAR, ContourRasterizer, blur_silhouette_zero_padded, project
 
 UNHURRIED = tuple(Level(l.side, l.blur, 8 * l.iterations, l.lr) for l in DEFAULT_SCHEDULE)
 
@@ -57,7 +57,7 @@ class SplatRasterizer:
             w = (frac[:, 0] if dx else 1.0 - frac[:, 0]) * (frac[:, 1] if dy else 1.0 - frac[:, 1])
             ok = (x >= 0) & (x < W) & (y >= 0) & (y < H)
             image = image.index_add(0, (y * W + x)[ok], (weights * w)[ok])
-        sil = (gaussian_blur(image.view(H, W), max(0.5, spacing)) / 2.0).clamp(0.0, 1.0)
+        sil = (blur_silhouette_zero_padded(image.view(H, W), max(0.5, spacing)) / 2.0).clamp(0.0, 1.0)
         return sil, sil.detach().numpy() >= 0.5
 
 
@@ -76,7 +76,7 @@ def make_cases(n, size, seed=0):
         V = _body_in_front(model, rng, tz)
         f = 15.0 * tz / 36.0 * size * rng.uniform(0.7, 1.3)
         T = np.array([*rng.uniform(-0.08, 0.08, 2) * tz, tz])
-        mask = rasterize_mask(V + T, faces, intrinsics(f, image_centre(size, size)), size, size)
+        mask = rasterize_mask(V + T, faces, intrinsics_from_focal_px(f, image_centre(size, size)), size, size)
         cases.append((V, faces, mask, f, T))
     return cases
 

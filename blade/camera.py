@@ -31,8 +31,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from blade.metrics import mask_iou
-from blade.rasterize import ContourRasterizer, gaussian_blur, rasterize_mask
+from blade.metrics import mask_iou_percent
+from blade.rasterize import ContourRasterizer, blur_silhouette_zero_padded, rasterize_mask
 from bedlamcc.threads import torch_threads
 
 
@@ -66,7 +66,7 @@ class Level:
 DEFAULT_SCHEDULE = (Level(64, 2.0, 25, 0.01), Level(128, 1.0, 15, 0.005), Level(256, 0.5, 10, 0.002))
 
 
-def intrinsics(f_px, principal_point):
+def intrinsics_from_focal_px(f_px, principal_point):
     """K (3, 3) from a focal length (px) and principal point ``(cx, cy)`` (px)."""
     return np.array([[f_px, 0.0, principal_point[0]], [0.0, f_px, principal_point[1]], [0.0, 0.0, 1.0]])
 
@@ -78,10 +78,10 @@ def image_centre(H, W):
 
 def solution_for(vertices_rel, faces, mask, f_px, T, principal_point, history=()):
     """Wrap a camera as :class:`CameraSolution`, scoring it by hard IoU against ``mask``."""
-    K = intrinsics(f_px, principal_point)
+    K = intrinsics_from_focal_px(f_px, principal_point)
     T = np.asarray(T, np.float64)
     sil = rasterize_mask(np.asarray(vertices_rel, np.float64) + T, faces, K, *mask.shape)
-    return CameraSolution(float(f_px), T, K, float(mask_iou(sil, mask)), list(history))
+    return CameraSolution(float(f_px), T, K, float(mask_iou_percent(sil, mask)), list(history))
 
 
 # One intra-op thread: the solver's tensors are small, and extra threads only synchronise (the
@@ -291,7 +291,7 @@ def soft_iou_score(a, b):
 def _run_level(params, render, mask, c, level, index, history):
     """Adam on the smoothed soft IoU at one level; returns the best state by proxy hard IoU."""
     h, w, scale, target_raw = _level_grid(mask, level.side)
-    target = gaussian_blur(target_raw, level.blur)
+    target = blur_silhouette_zero_padded(target_raw, level.blur)
     target_hard = target_raw > 0.5
     opt = torch.optim.Adam(params.groups(), lr=level.lr)
     best_iou, best = -1.0, params.state()
@@ -300,9 +300,9 @@ def _run_level(params, render, mask, c, level, index, history):
             g["lr"] = level.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * it / level.iterations)))
         f, T = params.tensors()
         sil, hard = render(f, T, c, h, w, scale)
-        pred = gaussian_blur(sil, level.blur)
+        pred = blur_silhouette_zero_padded(sil, level.blur)
         soft_iou = soft_iou_score(pred, target)
-        proxy = mask_iou(hard, target_hard).item()
+        proxy = mask_iou_percent(hard, target_hard).item()
         step = dict(level=index, step=it, soft_iou=soft_iou.item(), iou=proxy)
         history.append(dict(step, f_px=f.item(), T=T.detach().tolist()))
         if proxy > best_iou:

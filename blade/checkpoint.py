@@ -11,7 +11,6 @@ Anything unusable raises ``CheckpointError`` naming the file.
 """
 from __future__ import annotations
 
-import os
 import random
 import re
 import warnings
@@ -21,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
+from bedlamcc.atomic import atomic_open
 from bedlamcc.errors import CheckpointError
 
 if TYPE_CHECKING:
@@ -41,15 +41,11 @@ def checkpoint_path(run_dir: str | Path, step: int) -> Path:
 
 
 def save_checkpoint(path: str | Path, state: dict) -> None:
-    """``torch.save`` through a temporary file and ``os.replace``."""
+    """``torch.save`` written atomically (``bedlamcc.atomic``)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as handle:
+    with atomic_open(path) as handle:
         torch.save(state, handle)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
 
 
 def _first_line(error: BaseException, limit: int = 160) -> str:

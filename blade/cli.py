@@ -13,8 +13,8 @@ import sys
 from pathlib import Path
 
 from bedlamcc.errors import BedlamError, ConfigError  # light: no torch
+from bedlamcc.presets import SPLITS
 
-SPLITS = ("train", "val", "test")
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):

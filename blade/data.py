@@ -192,7 +192,7 @@ def hue_rotation(angle: float) -> torch.Tensor:
     return torch.linalg.inv(to_yiq) @ rotate @ to_yiq
 
 
-def gaussian_blur(image: torch.Tensor, sigma: float) -> torch.Tensor:
+def blur_image_reflect(image: torch.Tensor, sigma: float) -> torch.Tensor:
     """Separable Gaussian blur of a (C, H, W) image, sigma in pixels, reflected borders."""
     radius = max(1, math.ceil(3 * sigma))
     taps = torch.exp(-0.5 * (torch.arange(-radius, radius + 1, dtype=torch.float32) / sigma) ** 2)
@@ -214,7 +214,7 @@ def photometric_augment(image: torch.Tensor, cfg: AugmentConfig, gen: torch.Gene
     rotation = hue_rotation(2 * math.pi * _uniform(gen, -cfg.hue, cfg.hue))
     image = torch.einsum("ij,jhw->ihw", rotation, image)
     if _uniform(gen, 0, 1) < cfg.blur_prob and cfg.blur_sigma > 0:
-        image = gaussian_blur(image, max(_uniform(gen, 0, cfg.blur_sigma), 1e-3))
+        image = blur_image_reflect(image, max(_uniform(gen, 0, cfg.blur_sigma), 1e-3))
     image = image + torch.randn(image.shape, generator=gen) * _uniform(gen, 0, cfg.noise_std)
     return image.clamp(0.0, 1.0)
 

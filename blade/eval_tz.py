@@ -21,6 +21,7 @@ from tqdm import tqdm
 from bedlamcc.errors import ConfigError, DatasetError
 from blade.checkpoint import load_trained_model
 from blade.data import SampleSource, ShardSource, TzStream, make_loader, split_tz_values
+from blade.devices import pick_device
 from blade.metrics import depth_error, inverse_depth_error
 from blade.report import ReportWriter, default_report_dir, fmt, markdown_table
 from blade.tasks.tz import TZ
@@ -143,8 +144,7 @@ def eval_tz(checkpoint: str | Path, data_dir: str | Path | None, split: str = "t
     source = source or ShardSource(data_dir)
     data_cfg = cfg.data.model_copy(update={"batch_size": batch_size or cfg.data.batch_size})
     stream = TzStream(source, split, data_cfg, train=False)
-    use_cuda = device == "cuda" or (device == "auto" and torch.cuda.is_available())
-    keys, tz, tz_gt = predict(model, stream, num_workers, torch.device("cuda" if use_cuda else "cpu"), limit)
+    keys, tz, tz_gt = predict(model, stream, num_workers, pick_device(device), limit)
     train_tz = split_tz_values(source, cfg.data.train_split)
     if train_tz.size == 0:
         raise DatasetError(f"no {cfg.data.train_split!r} samples for the constant baseline")

@@ -26,7 +26,7 @@ __all__ = [
     "mpjpe",
     "pa_mpjpe",
     "pve",
-    "mask_iou",
+    "mask_iou_percent",
     "part_iou",
     "rasterize_mask",
     "rasterize_parts",
@@ -104,7 +104,7 @@ def pve(vertices, vertices_gt, pelvis, pelvis_gt):
     return _mean_distance_mm(_t(vertices) - _t(pelvis)[:, None], _t(vertices_gt) - _t(pelvis_gt)[:, None])
 
 
-def mask_iou(pred, gt):
+def mask_iou_percent(pred, gt):
     """Person-mask IoU (percent, 0..100) = |pred & gt| / |pred | gt|; pred, gt (..., H, W) bool.
 
     Two empty masks score 100.  mIoU is the mean over samples.

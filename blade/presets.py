@@ -1,9 +1,9 @@
 """Where the training presets live, without importing anything heavy (``blade --help`` lists them)."""
 from __future__ import annotations
 
-from pathlib import Path
+from bedlamcc.presets import CONFIG_DIR
 
-TRAIN_CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "train"
+TRAIN_CONFIG_DIR = CONFIG_DIR / "train"
 
 
 def train_preset_names() -> list[str]:

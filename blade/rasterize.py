@@ -146,7 +146,7 @@ class ContourRasterizer:
         return sel[~hit]
 
 
-def gaussian_blur(image, sigma):
+def blur_silhouette_zero_padded(image, sigma):
     """Separable Gaussian blur (std ``sigma`` px, radius 3 sigma, zero outside) of (H, W) torch."""
     if sigma <= 0:
         return image

@@ -32,6 +32,7 @@ from bedlamcc.config import ConfigError, config_diff
 from blade.checkpoint import (FORMAT_VERSION, checkpoint_path, latest_checkpoint, load_checkpoint,
                               prune_checkpoints, rng_state, save_checkpoint, set_rng_state)
 from blade.data import SampleSource, make_loader
+from blade.devices import pick_device
 from blade.run_config import RESUMABLE_KEYS, LoopOptimConfig, RunConfig
 from blade.tasks.base import Task
 
@@ -52,14 +53,14 @@ class Distributed:
 def init_distributed(device: str) -> Distributed:
     """Pick the device; start a process group (NCCL on CUDA, else Gloo) when WORLD_SIZE > 1."""
     world_size = int(os.environ.get("WORLD_SIZE", "1"))
-    use_cuda = device == "cuda" or (device == "auto" and torch.cuda.is_available())
     local_rank = int(os.environ.get("LOCAL_RANK", "0"))
-    if use_cuda:
+    chosen = pick_device(device, local_rank)
+    if chosen.type == "cuda":
         torch.cuda.set_device(local_rank)
     if world_size > 1 and not dist.is_initialized():
-        dist.init_process_group("nccl" if use_cuda else "gloo")
+        dist.init_process_group("nccl" if chosen.type == "cuda" else "gloo")
     rank = dist.get_rank() if world_size > 1 else 0
-    return Distributed(rank, world_size, torch.device(f"cuda:{local_rank}" if use_cuda else "cpu"))
+    return Distributed(rank, world_size, chosen)
 
 
 def build_optimizer(groups: list[dict], cfg: LoopOptimConfig) -> torch.optim.AdamW:

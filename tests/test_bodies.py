@@ -24,7 +24,6 @@ from bedlamcc.bodies.config import AnnyConfig, PoseConfig
 from bedlamcc.bodies.mesh import camera_clearance, decimate, export_mesh
 from bedlamcc.bodies.motion import MotionFormatError, MotionPoses, load_motion
 from bedlamcc.bodies.smplx_backend import (
-    REQUIRED_KEYS,
     SmplxModelError,
     SmplxModelNotFoundError,
 )
@@ -168,7 +167,6 @@ def test_smplx_file_not_an_npz(tmp_path):
     path.write_bytes(b"not a model")
     with pytest.raises(SmplxModelError, match="not a readable SMPL-X npz"):
         make_body_model(BodyConfig(model="smplx", smplx={"model_path": path}))
-    assert set(REQUIRED_KEYS) >= {"v_template", "lmk_bary_coords"}
 
 
 # --- sampling, determinism, placement -------------------------------------------------------

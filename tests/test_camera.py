@@ -9,7 +9,7 @@ import torch
 import trimesh
 
 from blade.baselines import cliff_camera, constant_focal_camera, zolly_camera
-from blade.camera import image_centre, intrinsics, solve_camera
+from blade.camera import image_centre, intrinsics_from_focal_px, solve_camera
 from blade.metrics import rasterize_mask, rasterize_parts
 from blade.rasterize import ContourRasterizer, project
 from blade.solve_camera import solve_dataset, summarize, write_report
@@ -48,12 +48,12 @@ def body():
 
 
 def _render(V, F, f, T, size=H):
-    return rasterize_mask(V + T, F, intrinsics(f, image_centre(size, size)), size, size)
+    return rasterize_mask(V + T, F, intrinsics_from_focal_px(f, image_centre(size, size)), size, size)
 
 
 def test_contour_rasterizer_is_exact_at_half_and_differentiable(body):
     V, F, _ = body
-    K = torch.from_numpy(intrinsics(60.0, image_centre(64, 64)))
+    K = torch.from_numpy(intrinsics_from_focal_px(60.0, image_centre(64, 64)))
     shift = torch.zeros(3, dtype=torch.float64, requires_grad=True)
     X = torch.from_numpy(V + [0.02, 0.0, 2.0]) + shift
     sil, covered = ContourRasterizer(F)(X, K, 64, 64)
@@ -85,7 +85,7 @@ def test_keypoint_initialisation_is_exact(body):
     V, F, _ = body
     f, T = 90.0, np.array([0.1, 0.05, 1.2])
     joints = V[:: len(V) // 12]
-    keypoints = project(joints + T, intrinsics(f, image_centre(H, W)))
+    keypoints = project(joints + T, intrinsics_from_focal_px(f, image_centre(H, W)))
     keypoints[0] = np.nan  # a missing keypoint is ignored
     mask = _render(V, F, f, T)
     sol = solve_camera(V, F, mask, T[2], keypoints_2d=keypoints, joints_rel=joints, schedule=())
@@ -117,7 +117,7 @@ def test_baselines_are_finite_and_solver_beats_constant_focal(body):
 def _sample(key, V, F, part, f, T):
     """A shard-like sample: level camera, world Z up (camera y = -world z)."""
     R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
-    K = intrinsics(f, image_centre(H, W))
+    K = intrinsics_from_focal_px(f, image_centre(H, W))
     seg = rasterize_parts(V + T, F, K, H, W, part)
     labels = dict(K=K, R=R, t=np.array(T), T=np.array(T), tz=T[2], vertices_world=V @ R)
     return dict(key=key, seg=seg, labels=labels)

@@ -1,13 +1,33 @@
 """Config presets, overrides and the user-facing errors."""
+from pathlib import Path
+
 import pytest
+import yaml
 
-from bedlamcc.config import ConfigError, load_config
+from bedlamcc.config import ConfigError, DatasetConfig, config_record, load_config
 
 
-@pytest.mark.parametrize("name", ["paper", "paper-supplement", "released-code", "quickstart"])
-def test_presets_load(name):
-    cfg = load_config(name)
-    assert cfg.num_samples > 0
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+
+
+@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_dataset_preset_loads_and_round_trips(path):
+    """Each shipped preset names itself, and its resolved config survives the trip through the
+    dataset's stored form (what resume and verify compare)."""
+    cfg = load_config(path.stem)
+    assert cfg.name == f"bedlamcc-{path.stem}"
+    again = DatasetConfig.model_validate(yaml.safe_load(yaml.safe_dump(config_record(cfg))))
+    assert config_record(again) == config_record(cfg)
+
+
+@pytest.mark.parametrize("path", sorted((CONFIGS / "train").glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_training_preset_loads_under_its_task(path):
+    from blade.tasks import task_for_preset
+
+    task = task_for_preset(path.stem)
+    cfg = task.load_config(path.stem)
+    assert cfg.name == path.stem
+    assert task.load_config(cfg.model_dump()) == cfg
 
 
 def test_paper_bands_and_supplement_preset():

@@ -79,7 +79,9 @@ SAME_WORKER = textwrap.dedent("""
     import sys
     from pathlib import Path
     from bedlamcc.config import load_config
-    from bedlamcc.generate import config_record, prepare_output, run_shard_task, write_topology
+    from bedlamcc.config import config_record
+    from bedlamcc.executors import run_shard_task
+    from bedlamcc.generate import prepare_output, write_topology
     from bedlamcc.bodies import make_body_model
     from bedlamcc.shards import plan_shards
     overrides = sys.argv[3:]

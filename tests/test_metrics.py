@@ -8,7 +8,7 @@ from blade.metrics import (
     depth_error,
     focal_error,
     inverse_depth_error,
-    mask_iou,
+    mask_iou_percent,
     mpjpe,
     pa_mpjpe,
     part_iou,
@@ -59,7 +59,7 @@ def test_mask_iou():
     a = np.zeros((2, 10, 10), bool)
     b = np.zeros((2, 10, 10), bool)
     a[0, :, :4], b[0, :, 2:6] = True, True  # overlap 20, union 60
-    assert mask_iou(a, b).tolist() == pytest.approx([100.0 / 3.0, 100.0])  # two empty masks: 100
+    assert mask_iou_percent(a, b).tolist() == pytest.approx([100.0 / 3.0, 100.0])  # two empty masks: 100
 
 
 def test_part_iou_pools_present_parts():

@@ -94,8 +94,16 @@ def test_stats_flag_a_different_distribution(tiny_dataset, tmp_path):
 
 
 def test_preview_draws_a_grid(tiny_dataset, tmp_path):
-    path = write_preview(tiny_dataset, tmp_path / "grid.png", split="test", count=4)
-    assert path.stat().st_size > 5000
+    """Two by two tiles of 220 px (2.2 in at 100 dpi), each holding the green mesh outline."""
+    import numpy as np
+    from PIL import Image
+
+    path = write_preview(tiny_dataset, tmp_path / "grid.png", split="test", count=3)
+    image = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    assert image.shape == (440, 440, 3)
+    outline = (image[..., 1] > 200) & (image[..., 0] < 60) & (image[..., 2] > 60) & (image[..., 2] < 160)
+    tiles = [outline[r:r + 220, c:c + 220].sum() for r in (0, 220) for c in (0, 220)]
+    assert all(count > 20 for count in tiles[:3]) and tiles[3] == 0  # the 4th tile is empty
 
 
 def test_splits_are_disjoint_and_reproducible(tiny_dataset):

@@ -7,33 +7,42 @@ Frames, units and pose conventions: see ``bedlamcc.bodies.base``.
 from __future__ import annotations
 
 import functools
+import importlib
+from typing import TYPE_CHECKING
 
-from bedlamcc.bodies.base import (
-    JOINT_NAMES,
-    JOINT_PARENTS,
-    PART_NAMES,
-    SPINE_CHAIN,
-    BodyMesh,
-    BodyModel,
-    BodySample,
-)
 from bedlamcc.bodies.config import AnnyConfig, BodyConfig, PoseConfig, SmplxConfig
-from bedlamcc.bodies.poses import make_pose_source
+from bedlamcc.skeleton import JOINT_NAMES, JOINT_PARENTS, PART_NAMES, SPINE_CHAIN
+
+if TYPE_CHECKING:  # torch-backed names, imported on first use (see __getattr__)
+    from bedlamcc.bodies.base import BodyMesh, BodyModel, BodySample
 
 __all__ = [
     "JOINT_NAMES", "JOINT_PARENTS", "PART_NAMES", "SPINE_CHAIN", "AnnyConfig", "BodyConfig",
     "BodyMesh", "BodyModel", "BodySample", "PoseConfig", "SmplxConfig", "make_body_model",
 ]
 
+_LAZY = {"BodyMesh": "bedlamcc.bodies.base", "BodyModel": "bedlamcc.bodies.base",
+         "BodySample": "bedlamcc.bodies.base"}
 
-def make_body_model(cfg: BodyConfig) -> BodyModel:
+
+def __getattr__(name: str):
+    """Import the torch-backed classes only when asked for, so that loading a config (which
+    imports ``bedlamcc.bodies.config``) stays free of torch."""
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'bedlamcc.bodies' has no attribute {name!r}")
+
+
+def make_body_model(cfg: BodyConfig) -> "BodyModel":
     """The body model of a ``body:`` config, built once per process and config (Anny's
     construction is slow; the same object comes back for an equal config)."""
     return _cached_model(cfg.model_dump_json())
 
 
 @functools.lru_cache(maxsize=8)
-def _cached_model(cfg_json: str) -> BodyModel:
+def _cached_model(cfg_json: str) -> "BodyModel":
+    from bedlamcc.bodies.poses import make_pose_source
+
     cfg = BodyConfig.model_validate_json(cfg_json)
     pose_source = make_pose_source(cfg.pose)
     if cfg.model == "smplx":

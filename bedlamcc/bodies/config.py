@@ -8,7 +8,6 @@ from typing import Annotated, Literal
 
 from pydantic import AfterValidator, Field, field_validator, model_validator
 
-from bedlamcc.bodies.poses import ARCHETYPE_NAMES
 from bedlamcc.config_base import Strict, ordered_range
 
 
@@ -52,6 +51,12 @@ class SmplxConfig(_Section):
         "shape coefficients used (capped by the file's shape space)"))
     beta_std: float = Field(1.0, ge=0.0, le=5.0, description="std of each beta, N(0, std)")
     beta_clip: float = Field(3.0, ge=0.0, le=10.0, description="|beta| is clipped to this")
+
+
+ARCHETYPE_NAMES: tuple[str, ...] = ("standing", "walking", "sitting", "sitting_floor", "crouching",
+                                     "kneeling", "reaching", "waving", "selfie")
+"""Names of the procedural pose archetypes (their poses: ``bedlamcc.bodies.poses``, which
+checks at import that it defines exactly these)."""
 
 
 def _default_archetypes() -> dict[str, float]:

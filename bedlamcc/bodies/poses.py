@@ -25,7 +25,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from bedlamcc.bodies.base import JOINT_NAMES, JOINT_PARENTS
+from bedlamcc.bodies.config import ARCHETYPE_NAMES
+from bedlamcc.skeleton import JOINT_NAMES, JOINT_PARENTS
 
 if TYPE_CHECKING:
     from bedlamcc.bodies.config import PoseConfig
@@ -156,8 +157,9 @@ _ARCHETYPES_DEG: dict[str, dict[str, np.ndarray]] = {
     },
 }
 
-ARCHETYPE_NAMES: tuple[str, ...] = tuple(_ARCHETYPES_DEG)
-"""Names of the procedural pose archetypes."""
+if tuple(_ARCHETYPES_DEG) != ARCHETYPE_NAMES:
+    raise ImportError("bedlamcc.bodies.poses defines other archetypes than "
+                      "bedlamcc.bodies.config.ARCHETYPE_NAMES")
 
 
 def archetype_pose(name: str) -> np.ndarray:

@@ -1,0 +1,97 @@
+"""Where shards are rendered: a local pool of spawned processes, or Ray tasks.
+
+Both run the same ``run_shard_task`` on whole shards, so the executor changes where a shard is
+rendered, never what it contains (every draw is seeded by (seed, sample index)). A failing
+shard stops the run: the local pool is terminated (other shards' partial files are left for the
+next run to clear) and the worker's error is raised in the caller. A worker keeps its Blender
+scene between shards and is replaced after ``render.restart_every`` samples
+(``maxtasksperchild`` locally, ``max_calls`` on Ray). Ray workers must see the output folder
+(a shared file system).
+"""
+from __future__ import annotations
+
+import multiprocessing
+import queue
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from bedlamcc.config import DatasetConfig, config_record
+from bedlamcc.errors import ConfigError
+from bedlamcc.shards import ShardPlan
+
+
+def _drop_blender_script_paths() -> None:
+    """A parent that imported bpy passes Blender's script folders on sys.path to spawned
+    children, where they would shadow the real ``bpy`` module."""
+    sys.path[:] = [p for p in sys.path if not ("bpy" in Path(p).parts and "scripts" in Path(p).parts)]
+
+
+def run_shard_task(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None) -> dict:
+    """Render one shard in this (worker) process; bpy is imported here only."""
+    _drop_blender_script_paths()
+    from bedlamcc.render.shard_job import render_shard
+    return render_shard(cfg_data, out_dir, plan, progress=progress)
+
+
+_PROGRESS = None  # this worker's progress queue (set by the pool initializer)
+
+
+def _init_worker(progress_queue) -> None:
+    global _PROGRESS
+    _PROGRESS = progress_queue
+
+
+def _run_shard_job(job: tuple[dict, str, ShardPlan]) -> dict:
+    return run_shard_task(*job, progress=_PROGRESS)
+
+
+def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], workers: int,
+              show_progress: bool) -> list[dict]:
+    """Render ``pending`` shards on ``workers`` spawned processes, with a progress bar."""
+    context = multiprocessing.get_context("spawn")
+    progress_queue = context.Queue()
+    tasks_per_child = max(1, cfg.render.restart_every // cfg.shard_size)
+    jobs = [(config_record(cfg), str(out_dir), plan) for plan in pending]
+    records: list[dict] = []
+    with context.Pool(workers, initializer=_init_worker, initargs=(progress_queue,),
+                      maxtasksperchild=tasks_per_child) as pool, \
+            tqdm(total=sum(p.count for p in pending), unit="sample", disable=not show_progress,
+                 smoothing=0.1) as bar:
+        results = pool.imap_unordered(_run_shard_job, jobs)
+        while len(records) < len(jobs):
+            try:
+                records.append(results.next(timeout=0.5))
+            except multiprocessing.TimeoutError:
+                pass
+            _drain(progress_queue, bar)
+    return records
+
+
+def _drain(progress_queue, bar) -> None:
+    try:
+        while True:
+            bar.update(progress_queue.get_nowait())
+    except queue.Empty:
+        pass
+
+
+def run_ray(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], address: str | None,
+            show_progress: bool) -> list[dict]:
+    """Render ``pending`` shards as Ray tasks; ``address`` None starts a local Ray instance."""
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError("executor 'ray' needs Ray: pip install '.[cluster]'") from None
+    ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    task = ray.remote(num_cpus=1, max_calls=max(1, cfg.render.restart_every // cfg.shard_size))(run_shard_task)
+    waiting = [task.remote(config_record(cfg), str(out_dir), plan) for plan in pending]
+    records = []
+    with tqdm(total=sum(p.count for p in pending), unit="sample", disable=not show_progress) as bar:
+        while waiting:
+            done, waiting = ray.wait(waiting, num_returns=1)
+            record = ray.get(done[0])
+            records.append(record)
+            bar.update(record["count"])
+    return records
