@@ -3,7 +3,7 @@
 PYTHON      ?= python3.11
 VENV        ?= .venv
 TORCH_SPEC  ?= torch==2.13.0
-EXTRAS      ?= render,smplx,cluster,dev
+EXTRAS      ?= render,smplx,cluster,wild,dev
 DEMO_OUT    ?= out/demo
 PY          := $(VENV)/bin/python
 STAMP       := $(VENV)/.installed

@@ -186,12 +186,68 @@ def run_solve_camera(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- evaluate ----------------------------------------------------------------------------------
+
+def add_evaluate_args(parser: argparse.ArgumentParser) -> None:
+    _add_data(parser)
+    _add_split(parser)
+    parser.add_argument("--tz", required=True, metavar="SOURCE",
+                        help="F^Tz checkpoint | gt | noisy:S (relative noise on the GT Tz)")
+    parser.add_argument("--pose", required=True, metavar="SOURCE",
+                        help="F^pose checkpoint (control or finetuned) | gt (the label mesh)")
+    parser.add_argument("--base-pose", default=None, metavar="FILE",
+                        help="the unconditioned base F^pose, for its own row (default: no such row)")
+    parser.add_argument("--out", required=True, metavar="REPORT",
+                        help="report folder (table.md, results.json, summary.csv, plots, index.html); "
+                             "an interrupted run resumes there")
+    _add_limit(parser, "evaluate")
+    parser.add_argument("--workers", type=positive_int, default=1, metavar="K",
+                        help="processes for the per-image camera solver")
+    parser.add_argument("--device", default="cpu", choices=("auto", "cpu", "cuda"), help="where the networks run")
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    """Score the whole pipeline; print the table and where the report is."""
+    from blade.evaluation.pipeline import evaluate
+
+    out = evaluate(args.data, args.out, split=args.split, tz=args.tz, pose=args.pose,
+                   base_pose=args.base_pose, limit=args.limit, workers=args.workers, device=args.device)
+    print((out / "table.md").read_text())
+    print(f"report: {out / 'index.html'}")
+    return 0
+
+
+# --- predict -----------------------------------------------------------------------------------
+
+def add_predict_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("inputs", nargs="+", metavar="IMAGE_OR_FOLDER", help="JPEG/PNG/WebP photos or folders of them")
+    parser.add_argument("--tz", default=None, metavar="FILE", help="F^Tz checkpoint (default: the shipped model)")
+    parser.add_argument("--pose", default=None, metavar="FILE", help="F^pose checkpoint (default: the shipped model)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="folder for NAME.json, NAME.ply, NAME_overlay.png")
+    parser.add_argument("--mask", default=None, metavar="MASK_OR_FOLDER",
+                        help="your own person masks instead of MediaPipe's: one image, or a folder "
+                             "holding NAME.png per photo (default: MediaPipe)")
+    parser.add_argument("--device", default="cpu", choices=("auto", "cpu", "cuda"), help="where the networks run")
+
+
+def run_predict(args: argparse.Namespace) -> int:
+    """Predict every photo; one line per failure, a summary, exit 1 if any failed."""
+    from blade.wild.run import predict_photos
+
+    return predict_photos(args.inputs, Path(args.out), tz=args.tz, pose=args.pose, masks=args.mask,
+                          device=args.device)
+
+
 COMMANDS = (
     ("train-tz", "train the pelvis-depth network F^Tz (resumes a run folder)", add_train_tz_args, run_train_tz),
     ("eval-tz", "evaluate F^Tz on a split (E_Tz, E_1/Tz per depth band, against a constant)",
      add_eval_tz_args, run_eval_tz),
     ("solve-camera", "solve f and T by silhouette alignment, against the heuristic cameras",
      add_solve_camera_args, run_solve_camera),
+    ("evaluate", "the whole pipeline (F^Tz, F^pose, camera) on a split, in the paper's table",
+     add_evaluate_args, run_evaluate),
+    ("predict", "mesh and camera for photos of people (MediaPipe person masks)",
+     add_predict_args, run_predict),
 )
 
 

@@ -1,0 +1,1 @@
+"""BLADE on photographs: reading images, person masks (MediaPipe or the user's), prediction."""

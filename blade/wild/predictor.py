@@ -1,0 +1,173 @@
+"""``Predictor``: a body mesh and a full perspective camera for a photo of a person.
+
+photo -> person mask (MediaPipe, or the user's) -> F^Tz on the mask's crop -> F^pose on the
+whole image given Tz -> the silhouette solver (f, Tx, Ty at that Tz) -> the mesh in camera
+coordinates. The networks and the solver work on the photo downscaled to at most
+``blade.wild.images.WORK_SIDE`` px; every result is given in the original photo's pixels.
+
+Frames and units: OpenCV camera (x right, y down, z forward), metres, ``K`` in pixels with
+pixel centres on integer coordinates; ``T`` the pelvis in camera coordinates; ``rotations``
+(22, 3, 3) the joint rotations with row 0 the root orientation in the camera frame (SMPL-X
+convention, ``blade.pose_targets``).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from blade.wild.images import ImageInputError, Photo, photo_from_array, read_photo, resize_mask
+
+MIN_PERSON_FRACTION = 0.01
+"""A mask covering less of the image than this is "no person found / too small"."""
+
+
+@dataclass
+class Prediction:
+    """One photo's result (``to_json`` holds everything but the mesh arrays)."""
+
+    name: str
+    image_size: list[int]
+    K: np.ndarray
+    f_px: float
+    T: np.ndarray
+    tz: float
+    shape: np.ndarray
+    rotations: np.ndarray
+    joints_cam: np.ndarray
+    joints_2d: np.ndarray
+    mask_iou_percent: float
+    vertices_cam: np.ndarray = field(repr=False)
+    faces: np.ndarray = field(repr=False)
+    mask: np.ndarray = field(repr=False)
+    body_model: str = "anny"
+    seconds: float = 0.0
+    warnings: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "image_size": self.image_size, "body_model": self.body_model,
+                "K": self.K.tolist(), "f_px": self.f_px, "T": self.T.tolist(), "tz": self.tz,
+                "shape": self.shape.tolist(), "rotations": self.rotations.tolist(),
+                "joints_cam": self.joints_cam.tolist(), "joints_2d": self.joints_2d.tolist(),
+                "mask_iou_percent": self.mask_iou_percent, "seconds": self.seconds,
+                "warnings": self.warnings,
+                "conventions": "OpenCV camera, metres; K in px of the original image (pixel "
+                               "centres on integers); rotations: row 0 root in camera frame"}
+
+
+class Predictor:
+    """F^Tz + F^pose + the solver for photos. ``tz`` / ``pose``: checkpoint paths (None: the
+    small default models shipped in ``blade/models/default``)."""
+
+    def __init__(self, tz: str | Path | None = None, pose: str | Path | None = None,
+                 device: str = "cpu", segmenter=None):
+        from blade.checkpoint import load_trained_model
+        from blade.devices import pick_device
+        from blade.models.default import default_checkpoint
+        from blade.tasks.tz import TZ
+
+        self.device = pick_device(device)
+        self.tz_path = Path(tz) if tz else default_checkpoint("tz")
+        self.pose_path = Path(pose) if pose else default_checkpoint("pose")
+        self.tz_model, self.tz_cfg = load_trained_model(self.tz_path, TZ)
+        self.tz_model.eval().to(self.device)
+        self.pose_model, self.pose_cfg, self.task = _load_pose(self.pose_path, self.device)
+        self._segmenter = segmenter
+
+    @property
+    def segmenter(self):
+        if self._segmenter is None:
+            from blade.wild.person_mask import MediaPipeSegmenter
+
+            self._segmenter = MediaPipeSegmenter()
+        return self._segmenter
+
+    def predict(self, image, mask: np.ndarray | None = None, name: str = "image") -> Prediction:
+        """``image``: a path or an (H, W, 3) uint8 RGB array; ``mask``: optional (H, W) bool
+        person mask of the same size (else MediaPipe's). ImageInputError when no usable person."""
+        photo = image if isinstance(image, Photo) else _as_photo(image, name)
+        start = time.perf_counter()
+        work_mask = self._work_mask(photo, mask)
+        tz = self._tz(photo.work, work_mask)
+        vertices, joints, shape, rotations = self._mesh(photo.work, tz)
+        from blade.camera import solve_camera
+
+        solution = solve_camera(vertices, self.task.body_model.faces, work_mask, tz)
+        return self._result(photo, work_mask, solution, vertices, joints, shape, rotations,
+                            time.perf_counter() - start)
+
+    def _work_mask(self, photo: Photo, mask: np.ndarray | None) -> np.ndarray:
+        if mask is not None:
+            if mask.shape != photo.original.shape[:2]:
+                raise ImageInputError(f"{photo.path}: mask is {mask.shape[1]}x{mask.shape[0]} px but "
+                                      f"the photo is {photo.original.shape[1]}x{photo.original.shape[0]} px")
+            work = resize_mask(mask, photo.work.shape[:2])
+        else:
+            work = self.segmenter(photo.work).mask
+        if work.mean() < MIN_PERSON_FRACTION:
+            raise ImageInputError(f"{photo.path}: no person found (the person mask covers "
+                                  f"{100 * work.mean():.2f} % of the image; at least "
+                                  f"{100 * MIN_PERSON_FRACTION:g} % is needed)")
+        return work
+
+    @torch.no_grad()
+    def _tz(self, rgb: np.ndarray, mask: np.ndarray) -> float:
+        from blade.data import crop_resize, person_box
+
+        box = person_box(mask.astype(np.uint8), self.tz_cfg.data.bbox_scale)
+        crop = crop_resize(rgb, box, self.tz_cfg.data.crop_size)
+        return float(self.tz_model(crop[None].to(self.device))[0])
+
+    @torch.no_grad()
+    def _mesh(self, rgb: np.ndarray, tz: float):
+        from blade.pose_data import letterbox
+
+        image = letterbox(rgb, self.pose_cfg.model.image_size)[0][None]
+        batch = {"image": image, "tz_input": torch.tensor([tz], dtype=torch.float32)}
+        out = self.task.forward(self.pose_model, batch, self.device)
+        return (out["vertices"][0].double().cpu().numpy(), out["joints"][0].double().cpu().numpy(),
+                out["shape"][0].cpu().numpy(), out["rotations"][0].cpu().numpy())
+
+    def _result(self, photo, work_mask, solution, vertices, joints, shape, rotations, seconds):
+        from bedlamcc.raster import project
+
+        s = photo.scale
+        K = np.array(solution.K, np.float64)
+        K[:2, :2] /= s
+        K[:2, 2] = (K[:2, 2] + 0.5) / s - 0.5
+        joints_cam = joints + solution.T
+        warnings = []
+        touching = [side for side, edge in (("left", work_mask[:, 0]), ("right", work_mask[:, -1]),
+                                            ("top", work_mask[0]), ("bottom", work_mask[-1]))
+                    if edge.mean() > 0.1]
+        if touching:
+            warnings.append(f"the person is cut off by the image border ({', '.join(touching)})")
+        height, width = photo.original.shape[:2]
+        return Prediction(
+            name=photo.name, image_size=[width, height], K=K, f_px=float(K[0, 0]), T=solution.T,
+            tz=float(solution.T[2]), shape=shape, rotations=rotations, joints_cam=joints_cam,
+            joints_2d=project(joints_cam, K), mask_iou_percent=float(solution.iou),
+            vertices_cam=vertices + solution.T, faces=self.task.body_model.faces,
+            mask=resize_mask(work_mask, (height, width)), body_model=self.task.body_model.name,
+            seconds=seconds, warnings=warnings)
+
+
+def _as_photo(image, name: str) -> Photo:
+    if isinstance(image, (str, Path)):
+        return read_photo(Path(image))
+    return photo_from_array(np.asarray(image), Path(name))
+
+
+def _load_pose(path: Path, device):
+    """(pose model, its config, a PoseTask bound to the checkpoint's body model)."""
+    from blade.checkpoint import load_checkpoint, load_trained_model
+    from blade.tasks.pose import PoseTask, body_model_of_config
+
+    state = load_checkpoint(path, "pose")
+    body_model = body_model_of_config(state["config"])
+    task = PoseTask(body_model)
+    model, cfg = load_trained_model(path, task)
+    return model.eval().to(device), cfg, task
