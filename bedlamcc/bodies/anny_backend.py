@@ -161,18 +161,23 @@ class AnnyBodyModel(BodyModel):
         return torch.tensor([[s[label] for label in self.phenotype_labels] for s in shapes],
                             dtype=torch.float32)
 
-    def bone_deltas(self, pose: torch.Tensor) -> torch.Tensor:
-        """(B, 104, 4, 4) Anny ``local-ref`` deltas for a (B, 22, 3) SMPL-X pose."""
+    def bone_deltas(self, rotations: torch.Tensor) -> torch.Tensor:
+        """(B, 104, 4, 4) Anny ``local-ref`` deltas for a (B, 22, 3, 3) SMPL-X pose given as
+        rotation matrices."""
         c = self.smplx_to_body
-        rot = c @ roma.rotvec_to_rotmat(pose) @ c.T
+        rot = c @ rotations @ c.T
         q = self.rest_offsets  # the root counts as its own parent; its offset is the identity
         rot = q[self.parent_index] @ rot @ q.transpose(-1, -2)
-        deltas = torch.eye(4, dtype=pose.dtype, device=pose.device).repeat(
-            len(pose), self.bone_count, 1, 1)
+        deltas = torch.eye(4, dtype=rot.dtype, device=rot.device).repeat(
+            len(rot), self.bone_count, 1, 1)
         deltas[:, self.bone_index, :3, :3] = rot[:, self.joint_of_bone]
         return deltas
 
     def forward(self, shape: torch.Tensor, pose: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        out = self.anny(pose_parameters=self.bone_deltas(pose), phenotype_kwargs=shape)
+        return self.pose_rotmat(shape, roma.rotvec_to_rotmat(pose))
+
+    def pose_rotmat(self, shape: torch.Tensor,
+                    rotations: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        out = self.anny(pose_parameters=self.bone_deltas(rotations), phenotype_kwargs=shape)
         joints = self.joint_average @ out["bone_poses"][:, :, :3, 3]
         return out["vertices"], joints

@@ -135,6 +135,13 @@ class BodyModel(torch.nn.Module, abc.ABC):
         """Batched posing: (B, S) shape and (B, 22, 3) SMPL-X axis-angle pose (radians) ->
         (B, V, 3) vertices and (B, 22, 3) joints, float32, in the body frame."""
 
+    @abc.abstractmethod
+    def pose_rotmat(self, shape: torch.Tensor,
+                    rotations: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``forward`` with the pose as (B, 22, 3, 3) rotation matrices (the axis-angle pose's
+        ``roma.rotvec_to_rotmat``, same convention): differentiable in ``shape`` and
+        ``rotations``, for training (no axis-angle round trip, which is ill-conditioned near pi)."""
+
     @property
     def device(self) -> torch.device:
         return next(self.buffers()).device

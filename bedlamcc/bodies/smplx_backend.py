@@ -16,6 +16,7 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+import roma
 import torch
 
 from bedlamcc.bodies.base import PART_NAMES, SMPLX_TO_BODY, BodyModel
@@ -141,11 +142,23 @@ class SmplxBodyModel(BodyModel):
         return torch.tensor([s["betas"] for s in shapes], dtype=torch.float32)
 
     def forward(self, shape: torch.Tensor, pose: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        model = self.smplx
         full_pose = torch.cat([pose, pose.new_zeros(len(pose), NUM_JOINTS - 22, 3)], 1)
-        full_pose = full_pose.reshape(len(pose), -1) + model.pose_mean
+        return self._skin(shape, full_pose.reshape(len(pose), -1) + self.smplx.pose_mean, True)
+
+    def pose_rotmat(self, shape: torch.Tensor,
+                    rotations: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        # pose_mean is zero on the 22 body joints: only jaw, eyes and hands carry a mean pose
+        rest = roma.rotvec_to_rotmat(self.smplx.pose_mean[22 * 3:].view(-1, 3).to(rotations))
+        full = torch.cat([rotations, rest.expand(len(rotations), -1, -1, -1)], 1)
+        return self._skin(shape, full, False)
+
+    def _skin(self, shape: torch.Tensor, full_pose: torch.Tensor,
+              pose2rot: bool) -> tuple[torch.Tensor, torch.Tensor]:
+        """smplx's LBS of all 55 joints (axis-angle (B, 165) or rotations (B, 55, 3, 3)), turned
+        into the body frame; returns the vertices and the 22 body joints."""
+        model = self.smplx
         vertices, joints = self._lbs(shape, full_pose, model.v_template, model.shapedirs,
                                      model.posedirs, model.J_regressor, model.parents,
-                                     model.lbs_weights)
+                                     model.lbs_weights, pose2rot=pose2rot)
         c = self.smplx_to_body
         return vertices @ c.T, joints[:, :22] @ c.T
