@@ -1,0 +1,40 @@
+"""The body layer is differentiable in shape and 6D rotations, for both backends."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import roma
+import torch
+
+from blade.body_layer import BodyLayer, vertex_subset
+from blade.rotations import rotmat_to_6d
+
+
+@pytest.mark.parametrize("model_name", ["anny_model", "smplx_model"])
+def test_gradients_reach_shape_and_rotations(model_name, request):
+    model = request.getfixturevalue(model_name)
+    shape = model.shape_tensor([model.sample_shape(np.random.default_rng(i))[1] for i in range(2)])
+    shape.requires_grad_()
+    sixd = rotmat_to_6d(roma.random_rotmat((2, 22))).requires_grad_()
+    layer = BodyLayer(model, vertex_subset(len(model.vertex_part), 200))
+    vertices, joints = layer.from_6d(shape, sixd)
+    assert vertices.shape == (2, 200, 3) and joints.shape == (2, 22, 3)
+    assert torch.all(joints[:, 0] == 0)
+    (vertices.abs().mean() + joints.abs().mean()).backward()
+    for grad in (shape.grad, sixd.grad):
+        assert torch.isfinite(grad).all() and grad.abs().sum() > 0
+    assert not any(p.requires_grad for p in model.parameters())
+
+
+def test_root_rotation_turns_the_whole_body(smplx_model):
+    """Turning the root by Q turns the pelvis-relative output by Q (camera-frame root)."""
+    shape = torch.zeros(1, smplx_model.num_betas)
+    rotations = roma.random_rotmat((1, 22)) @ torch.eye(3)
+    turn = roma.random_rotmat(1)
+    layer = BodyLayer(smplx_model)
+    vertices, joints = layer(shape, rotations)
+    turned = rotations.clone()
+    turned[:, 0] = turn @ rotations[:, 0]
+    vertices_t, joints_t = layer(shape, turned)
+    assert torch.allclose(vertices_t, vertices @ turn.transpose(-1, -2), atol=1e-5)
+    assert torch.allclose(joints_t, joints @ turn.transpose(-1, -2), atol=1e-5)
