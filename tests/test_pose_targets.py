@@ -13,7 +13,7 @@ from bedlamcc.errors import DatasetError
 from blade.body_layer import BodyLayer, vertex_subset
 from blade.pose_targets import pose_targets
 from blade.rotations import rotmat_to_6d, sixd_to_rotmat
-from tests.helpers import fake_labels, requires_bpy
+from tests.helpers import fake_labels, requires_bpy, synthetic_body_labels
 
 TOLERANCE_M = 1e-5
 
@@ -36,28 +36,6 @@ def _assert_reproduces(body_model, labels):
     assert np.abs(targets.vertices.numpy() - stored_vertices).max() < TOLERANCE_M
 
 
-def _look_at_camera(rng) -> tuple[np.ndarray, np.ndarray]:
-    """A random world-to-camera (R, t) in front of the body."""
-    R = roma.random_rotmat(1).double()[0].numpy()
-    t = np.array([0.1, -0.2, 3.0]) + rng.normal(0, 0.3, 3)
-    return R, t
-
-
-def _synthetic_labels(body_model, seed: int):
-    """Labels built like the generator's (world mesh, camera, T) for a sampled body."""
-    rng = np.random.default_rng(seed)
-    body = body_model.sample_body(rng)
-    mesh = body_model.mesh(body)
-    R, t = _look_at_camera(rng)
-    joints_cam = mesh.joints.astype(np.float64) @ R.T + t
-    base = fake_labels(seed, num_vertices=len(mesh.vertices))
-    camera = dataclasses.replace(base.camera, R=R.tolist(), t=t.tolist())
-    return dataclasses.replace(
-        base, camera=camera, T=joints_cam[0].tolist(), tz=float(joints_cam[0, 2]),
-        body={**body.to_dict(), "identity": None}, vertices_world=mesh.vertices,
-        joints_world=mesh.joints, joints_cam=joints_cam.astype(np.float32))
-
-
 @requires_bpy
 def test_targets_reproduce_rendered_anny_labels(tiny_dataset, anny_model):
     samples = list(shards.iter_samples(tiny_dataset))
@@ -68,11 +46,11 @@ def test_targets_reproduce_rendered_anny_labels(tiny_dataset, anny_model):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_targets_reproduce_smplx_labels(smplx_model, seed):
-    _assert_reproduces(smplx_model, _synthetic_labels(smplx_model, seed))
+    _assert_reproduces(smplx_model, synthetic_body_labels(smplx_model, seed))
 
 
 def test_vertex_subset_selects_the_same_vertices(smplx_model):
-    labels = _synthetic_labels(smplx_model, 3)
+    labels = synthetic_body_labels(smplx_model, 3)
     index = vertex_subset(len(labels.vertices_world), 100)
     assert len(index) == 100 and vertex_subset(len(labels.vertices_world), None) is None
     targets = pose_targets(labels, smplx_model, index)

@@ -1,0 +1,116 @@
+"""Whole-image batches for F^pose: letterboxed image, camera-frame targets and the given Tz.
+
+One example (``PoseStream.example``): ``image`` (3, S, S) in [0, 1], the whole image resized so
+that its longer side is S and centred on black (:func:`letterbox`); ``letterbox`` (3,) =
+(scale, x0, y0): image pixel (u, v) lands on network pixel (scale (u + 0.5) - 0.5 + x0,
+scale (v + 0.5) - 0.5 + y0); ``K`` (3, 3) of the original image; ``tz`` (m) the label;
+``tz_input`` (m) the Tz given to the network (:func:`make_tz_input`); and the targets of
+:func:`blade.pose_targets.pose_targets`: ``rotations`` (22, 3, 3), ``shape`` (D,), ``joints``
+(22, 3), ``vertices`` (V', 3), pelvis-relative in camera axes (m).
+
+Batching, shuffling, rank/worker sharding and resume are :class:`blade.data.ExampleStream`'s:
+a stream started at batch k yields what an uninterrupted one yields from batch k on. Random
+draws (photometric jitter, Tz noise) come from the per-sample generator of training streams;
+evaluation streams draw Tz noise from a generator seeded by the sample index.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from blade.data import ExampleStream, SampleSource, photometric_augment
+from blade.pose_config import PoseDataConfig, parse_tz_source
+from blade.pose_targets import pose_targets
+
+MIN_NOISY_TZ = 0.05  # metres: noisy Tz never goes below this (as in blade.solve_camera)
+
+TzInput = Callable[[dict, "torch.Generator | None"], float]
+"""``tz_input(sample, gen) -> Tz`` (m) given to the network for a decoded sample."""
+
+
+def letterbox(rgb: np.ndarray, size: int) -> tuple[torch.Tensor, tuple[float, float, float]]:
+    """(H, W, 3) uint8 -> ((3, size, size) float in [0, 1], (scale, x0, y0)); bilinear with
+    antialiasing, the longer side filling ``size``, the other centred with zero padding."""
+    height, width = rgb.shape[:2]
+    scale = size / max(height, width)
+    new_h, new_w = max(1, round(height * scale)), max(1, round(width * scale))
+    pixels = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float() / 255.0
+    resized = F.interpolate(pixels, size=(new_h, new_w), mode="bilinear", antialias=True,
+                            align_corners=False)[0]
+    x0, y0 = (size - new_w) // 2, (size - new_h) // 2
+    canvas = torch.zeros(3, size, size)
+    canvas[:, y0:y0 + new_h, x0:x0 + new_w] = resized
+    return canvas, (new_w / width, float(x0), float(y0))
+
+
+def make_tz_input(tz_source: str) -> TzInput:
+    """The Tz given to the network: ``gt`` (the label), ``noisy:S`` (``Tz_gt (1 + S e)``,
+    e ~ N(0, 1), at least 5 cm) or a F^Tz checkpoint path (its prediction on its own person
+    crop, CPU, in the loader)."""
+    kind, value = parse_tz_source(tz_source)
+    if kind == "gt":
+        return lambda sample, gen: float(sample["labels"].tz)
+    if kind == "noisy":
+        return _noisy(float(value))
+    from blade.predict import tz_predictor
+
+    predict = tz_predictor(value)
+    return lambda sample, gen: predict(sample)
+
+
+def _noisy(sigma: float) -> TzInput:
+    def noisy(sample: dict, gen: torch.Generator | None) -> float:
+        if gen is None:
+            e = float(np.random.default_rng([7, int(sample["labels"].index)]).standard_normal())
+        else:
+            e = float(torch.randn((), generator=gen))
+        return max(MIN_NOISY_TZ, float(sample["labels"].tz) * (1.0 + sigma * e))
+    return noisy
+
+
+class PoseStream(ExampleStream):
+    """F^pose batches (see the module docstring) for one rank; use with ``blade.data.make_loader``.
+
+    ``body_model``: the dataset's (``bedlamcc.bodies``), for the shape vector and the check
+    that samples were made with it; ``vertex_index``: the vertex-loss subset (None: all)."""
+
+    cfg: PoseDataConfig
+
+    def __init__(self, source: SampleSource, split: str, cfg: PoseDataConfig, *, image_size: int,
+                 body_model, vertex_index: np.ndarray | None, tz_input: TzInput, noisy: bool,
+                 train: bool, seed: int = 0, rank: int = 0, world_size: int = 1, start_batch: int = 0):
+        super().__init__(source, split, cfg, train=train, seed=seed, rank=rank,
+                         world_size=world_size, start_batch=start_batch)
+        self.image_size, self.body_model, self.vertex_index = image_size, body_model, vertex_index
+        self.tz_input, self.noisy = tz_input, noisy
+
+    @property
+    def augments(self) -> bool:
+        return self.cfg.augment.enabled or self.noisy
+
+    def example(self, sample: dict, gen: torch.Generator | None) -> dict:
+        labels = sample["labels"]
+        image, (scale, x0, y0) = letterbox(sample["rgb"], self.image_size)
+        if gen is not None and self.cfg.augment.enabled:
+            image = photometric_augment(image, self.cfg.augment, gen)
+        targets = pose_targets(labels, self.body_model, self.vertex_index)
+        return {"key": sample["key"], "image": image,
+                "letterbox": torch.tensor([scale, x0, y0], dtype=torch.float32),
+                "K": torch.tensor(labels.camera.K, dtype=torch.float32),
+                "tz": torch.tensor(labels.tz, dtype=torch.float32),
+                "tz_input": torch.tensor(self.tz_input(sample, gen), dtype=torch.float32),
+                **targets.as_dict()}
+
+
+def network_intrinsics(K: torch.Tensor, box: torch.Tensor) -> torch.Tensor:
+    """(B, 3, 3) intrinsics of the letterboxed network image from the original ``K`` and the
+    example's ``letterbox`` (B, 3) (pixel centres on integers in both)."""
+    scale, x0, y0 = box[:, 0], box[:, 1], box[:, 2]
+    out = K.clone()
+    out[:, 0, 0], out[:, 1, 1] = K[:, 0, 0] * scale, K[:, 1, 1] * scale
+    out[:, 0, 2] = scale * (K[:, 0, 2] + 0.5) - 0.5 + x0
+    out[:, 1, 2] = scale * (K[:, 1, 2] + 0.5) - 0.5 + y0
+    return out
