@@ -1,4 +1,4 @@
-"""blade command line: train-tz, eval-tz, solve-camera.
+"""blade command line: train-tz, train-pose, eval-tz, solve-camera.
 
 Every parser lives here and imports nothing heavy: torch, transformers and the commands' modules
 are imported when a command runs, so ``blade --help`` answers at once. One flag per meaning
@@ -91,6 +91,24 @@ def run_train_tz(args: argparse.Namespace) -> int:
 
     cfg = TZ.load_config(args.config, args.overrides)
     train(TZ, cfg, ShardSource(args.data), args.out)
+    return 0
+
+
+# --- train-pose --------------------------------------------------------------------------------
+
+def add_train_pose_args(parser: argparse.ArgumentParser) -> None:
+    add_train_tz_args(parser)
+    parser.set_defaults(config="pose-cpu")
+    parser.epilog = ("stages: --set stage=base (default; e.g. on far-study), then --set stage=control "
+                     "--set base_checkpoint=RUN/checkpoints/step_N.pt [--set tz_source=gt|noisy:S|TZ_CHECKPOINT] "
+                     "on close range, or stage=finetune")
+
+
+def run_train_pose(args: argparse.Namespace) -> int:
+    """Train (or resume) F^pose; the loop prints the summary (steps, time, loss, checkpoint)."""
+    from blade.train_pose import train_pose
+
+    train_pose(args.config, args.data, args.out, args.overrides)
     return 0
 
 
@@ -188,6 +206,8 @@ def run_solve_camera(args: argparse.Namespace) -> int:
 
 COMMANDS = (
     ("train-tz", "train the pelvis-depth network F^Tz (resumes a run folder)", add_train_tz_args, run_train_tz),
+    ("train-pose", "train the Tz-conditioned body-mesh network F^pose (stages base, finetune, control)",
+     add_train_pose_args, run_train_pose),
     ("eval-tz", "evaluate F^Tz on a split (E_Tz, E_1/Tz per depth band, against a constant)",
      add_eval_tz_args, run_eval_tz),
     ("solve-camera", "solve f and T by silhouette alignment, against the heuristic cameras",
