@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import importlib
 
-BENCHMARKS = ("bench_cli", "bench_bodies", "bench_body_layer", "bench_camera", "bench_tz", "bench_render")
+BENCHMARKS = ("bench_cli", "bench_bodies", "bench_body_layer", "bench_pose", "bench_camera", "bench_tz", "bench_render")
 
 
 def main() -> None:

@@ -114,3 +114,37 @@ def network_intrinsics(K: torch.Tensor, box: torch.Tensor) -> torch.Tensor:
     out[:, 0, 2] = scale * (K[:, 0, 2] + 0.5) - 0.5 + x0
     out[:, 1, 2] = scale * (K[:, 1, 2] + 0.5) - 0.5 + y0
     return out
+
+
+def synthetic_pose_sample(body_model, index: int, split: str = "train",
+                          size: tuple[int, int] = (24, 32)) -> dict:
+    """A decoded-sample look-alike (tests, benchmarks): a sampled body (seeded by ``index``)
+    placed as the generator places it, a random camera rotation 3 m away, labels made as
+    ``bedlamcc.annotate`` makes them, and random (height, width) images (no rendering)."""
+    import roma
+
+    from bedlamcc.labels import CameraLabels, SampleLabels
+
+    rng = np.random.default_rng(index)
+    body = body_model.sample_body(rng)
+    mesh = body_model.mesh(body)
+    R = roma.random_rotmat(1, dtype=torch.float64)[0].numpy()
+    t = np.array([0.1, -0.2, 3.0]) + rng.normal(0, 0.3, 3)
+    joints_cam = mesh.joints.astype(np.float64) @ R.T + t
+    height, width = size
+    f = 1.2 * max(size)
+    K = [[f, 0.0, (width - 1) / 2], [0.0, f, (height - 1) / 2], [0.0, 0.0, 1.0]]
+    camera = CameraLabels(K=K, R=R.tolist(), t=t.tolist(), location=(-R.T @ t).tolist(), f_px=f,
+                          f_mm=f / max(size) * 36.0, sensor_mm=36.0, distance=3.0, azimuth_deg=0.0,
+                          polar_deg=90.0, target_bone="pelvis", target_bone_drawn="pelvis",
+                          target_world=[0.0, 0.0, 1.0], aim_noise=[0.0, 0.0, 0.0], focal_jitter=1.0)
+    labels = SampleLabels(
+        key=f"{index:09d}", index=index, split=split, dataset_seed=0, image_size=[width, height],
+        camera=camera, T=joints_cam[0].tolist(), tz=float(joints_cam[0, 2]), bbox=None,
+        body={**body.to_dict(), "identity": None}, lighting={}, appearance={}, render={},
+        vertices_world=mesh.vertices, joints_world=mesh.joints,
+        joints_cam=joints_cam.astype(np.float32),
+        joints_2d=np.zeros((22, 2), np.float32))
+    rgb = rng.integers(0, 256, (height, width, 3), dtype=np.uint8)
+    return {"key": labels.key, "rgb": rgb, "depth": np.zeros((height, width), np.float32),
+            "seg": np.zeros((height, width), np.uint8), "labels": labels}

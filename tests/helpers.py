@@ -55,30 +55,16 @@ requires_bpy = pytest.mark.skipif(importlib.util.find_spec("bpy") is None,
                                   reason="bpy (Blender as a module) is not installed")
 
 
+
 def synthetic_body_labels(body_model, index: int, split: str = "train") -> SampleLabels:
-    """Labels made as the generator makes them (sampled body, world mesh, a random camera in
-    front of it, T), without Blender; the images of ``fake_images`` fit them."""
-    import dataclasses
+    """Generator-like labels of a sampled body and a random camera (``blade.pose_data``)."""
+    from blade.pose_data import synthetic_pose_sample
 
-    import roma
-    import torch
-
-    rng = np.random.default_rng(index)
-    body = body_model.sample_body(rng)
-    mesh = body_model.mesh(body)
-    R = roma.random_rotmat(1, dtype=torch.float64)[0].numpy()
-    t = np.array([0.1, -0.2, 3.0]) + rng.normal(0, 0.3, 3)
-    joints_cam = mesh.joints.astype(np.float64) @ R.T + t
-    base = fake_labels(index, split=split, num_vertices=len(mesh.vertices))
-    camera = dataclasses.replace(base.camera, R=R.tolist(), t=t.tolist())
-    return dataclasses.replace(
-        base, camera=camera, T=joints_cam[0].tolist(), tz=float(joints_cam[0, 2]),
-        body={**body.to_dict(), "identity": None}, vertices_world=mesh.vertices,
-        joints_world=mesh.joints, joints_cam=joints_cam.astype(np.float32))
+    return synthetic_pose_sample(body_model, index, split)["labels"]
 
 
 def synthetic_body_sample(body_model, index: int, split: str = "train") -> dict:
-    """A decoded-sample dict (``bedlamcc.shards.decode_sample``'s form) with those labels."""
-    rgb, depth, seg = fake_images(index)
-    labels = synthetic_body_labels(body_model, index, split)
-    return {"key": labels.key, "rgb": rgb, "depth": depth, "seg": seg, "labels": labels}
+    """A decoded-sample dict with those labels and ``fake_images``-sized images."""
+    from blade.pose_data import synthetic_pose_sample
+
+    return synthetic_pose_sample(body_model, index, split)

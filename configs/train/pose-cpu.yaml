@@ -3,7 +3,11 @@
 #   blade train-pose --config pose-cpu --data out/far-study --out runs/pose-base
 #   blade train-pose --config pose-cpu --data out/cpu-study --out runs/pose-control \
 #       --set stage=control --set base_checkpoint=runs/pose-base/checkpoints/step_00003000.pt
-# Steps: see README (measured step time); the vertex loss uses 2,048 of Anny's 13,718 vertices.
+# Measured (python -m benchmarks.bench_pose, OMP_NUM_THREADS=1, 2 shared cores): a base step
+# ~0.23-0.32 s, a control step ~0.49 s (the body layer ~0.08 s of each), so 3,000 steps take
+# ~16 min (base) and ~25 min (control). Run with OMP_NUM_THREADS=1: with two threads on busy
+# cores the step was 4-5x slower. The vertex loss uses 2,048 of Anny's 13,718 vertices (it
+# saves batch memory, not body-model time: Anny skins every vertex either way).
 name: pose-cpu
 seed: 0
 steps: 3000
