@@ -1,4 +1,4 @@
-"""blade command line: train-tz, train-pose, eval-tz, solve-camera.
+"""blade command line: train-tz, train-pose, eval-tz, eval-pose, solve-camera.
 
 Every parser lives here and imports nothing heavy: torch, transformers and the commands' modules
 are imported when a command runs, so ``blade --help`` answers at once. One flag per meaning
@@ -114,17 +114,22 @@ def run_train_pose(args: argparse.Namespace) -> int:
 
 # --- eval-tz -----------------------------------------------------------------------------------
 
-def add_eval_tz_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--checkpoint", required=True, metavar="FILE", help="a RUN/checkpoints/step_N.pt of train-tz")
+def _add_eval_args(parser: argparse.ArgumentParser, trainer: str, report: str) -> None:
+    """The options every eval command shares (checkpoint of ``trainer``, report folder ``RUN/report``)."""
+    parser.add_argument("--checkpoint", required=True, metavar="FILE", help=f"a RUN/checkpoints/step_N.pt of {trainer}")
     _add_data(parser)
     _add_split(parser)
     _add_limit(parser, "evaluate")
     parser.add_argument("--out", default=None, metavar="DIR",
-                        help="report folder (default: RUN/eval/SPLIT-step_N, next to the checkpoint's run)")
+                        help=f"report folder (default: RUN/{report}/SPLIT-step_N, next to the checkpoint's run)")
     parser.add_argument("--batch-size", type=positive_int, default=None, metavar="B",
                         help="samples per batch (default: the checkpoint's training batch size)")
     parser.add_argument("--workers", type=int, default=0, metavar="K", help="dataloader worker processes")
     parser.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"), help="where the model runs")
+
+
+def add_eval_tz_args(parser: argparse.ArgumentParser) -> None:
+    _add_eval_args(parser, "train-tz", "eval")
 
 
 def run_eval_tz(args: argparse.Namespace) -> int:
@@ -133,6 +138,27 @@ def run_eval_tz(args: argparse.Namespace) -> int:
 
     report = eval_tz(args.checkpoint, args.data, args.split, args.out, batch_size=args.batch_size,
                      num_workers=args.workers, device=args.device, limit=args.limit)
+    print(markdown(report))
+    print(f"written to {report['out_dir']}")
+    return 0
+
+
+# --- eval-pose ---------------------------------------------------------------------------------
+
+def add_eval_pose_args(parser: argparse.ArgumentParser) -> None:
+    _add_eval_args(parser, "train-pose", "eval-pose")
+    parser.add_argument("--tz", default=None, metavar="SOURCE",
+                        help="Tz given to a control-stage model: gt | noisy:SIGMA | a F^Tz checkpoint "
+                             "(default: the one it was trained with)")
+
+
+def run_eval_pose(args: argparse.Namespace) -> int:
+    """Evaluate F^pose, print the Markdown table and where the files went."""
+    from blade.eval_pose import eval_pose, markdown
+
+    report = eval_pose(args.checkpoint, args.data, args.split, args.out, tz_source=args.tz,
+                       batch_size=args.batch_size, num_workers=args.workers, device=args.device,
+                       limit=args.limit)
     print(markdown(report))
     print(f"written to {report['out_dir']}")
     return 0
@@ -210,6 +236,8 @@ COMMANDS = (
      add_train_pose_args, run_train_pose),
     ("eval-tz", "evaluate F^Tz on a split (E_Tz, E_1/Tz per depth band, against a constant)",
      add_eval_tz_args, run_eval_tz),
+    ("eval-pose", "evaluate F^pose on a split (MPJPE, PA-MPJPE, PVE per depth band, against the mean body)",
+     add_eval_pose_args, run_eval_pose),
     ("solve-camera", "solve f and T by silhouette alignment, against the heuristic cameras",
      add_solve_camera_args, run_solve_camera),
 )

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import csv
+from types import SimpleNamespace
 
 import pytest
 import torch
@@ -97,3 +98,20 @@ def test_cli_reports_a_missing_base_as_one_line(tmp_path, capsys):
     code = main(["train-pose", "--config", "pose-tiny", "--data", str(tmp_path), "--out",
                  str(tmp_path / "run"), "--set", "stage=control"])
     assert code == 2 and "needs base_checkpoint" in capsys.readouterr().err
+
+
+def test_eval_pose_reports_bands_against_the_mean_body(smplx_model, source, tmp_path):
+    from blade.eval_pose import eval_pose, pose_errors
+
+    joints, vertices = torch.randn(3, 22, 3, dtype=torch.float64), torch.randn(3, 40, 3, dtype=torch.float64)
+    assert all(torch.allclose(v, torch.zeros(3, dtype=torch.float64), atol=1e-6)
+               for v in pose_errors(joints, vertices, joints, vertices).values())
+    base = train_pose("pose-tiny", None, tmp_path / "base", ["steps=2"], source=source, body_model=smplx_model)
+    report = eval_pose(base.checkpoint, None, "train", source=source, body_model=smplx_model, limit=5)
+    assert report["num_samples"] == 5 and report["model"]["all"]["n"] == 5
+    for who in ("model", "constant"):
+        assert all(report[who]["all"][m]["mean"] > 0 for m in ("MPJPE", "PA-MPJPE", "PVE"))
+    text = (tmp_path / "base" / "eval-pose" / "train-step_00000002-first5" / "pose_eval.md").read_text()
+    assert "PA-MPJPE" in text
+    with pytest.raises(DatasetError, match="trained on body model 'smplx'"):
+        eval_pose(base.checkpoint, None, "train", source=source, body_model=SimpleNamespace(name="anny"))
