@@ -9,9 +9,6 @@ complete and by ``bedlamcc merge`` for sliced runs.
 from __future__ import annotations
 
 import io
-import multiprocessing
-import queue
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +19,8 @@ from tqdm import tqdm
 
 from bedlamcc import __version__
 from bedlamcc.bodies import make_body_model
-from bedlamcc.config import ConfigError, DatasetConfig, config_diff
+from bedlamcc.config import ConfigError, DatasetConfig, config_diff, config_record
+from bedlamcc.executors import run_local, run_ray
 from bedlamcc.shards import (
     ShardPlan,
     atomic_write_bytes,
@@ -48,10 +46,11 @@ class GenerateSummary:
     worker_s: float = 0.0
     splits: dict = field(default_factory=dict)
     manifest: Path | None = None
+    notes: list[str] = field(default_factory=list)
 
     def text(self) -> str:
         rate = self.samples_rendered / self.wall_s if self.wall_s > 0 else 0.0
-        lines = [f"rendered {self.samples_rendered} samples in {self.shards_rendered} shard(s) "
+        lines = [*self.notes, f"rendered {self.samples_rendered} samples in {self.shards_rendered} shard(s) "
                  f"({self.shards_total - self.shards_rendered} already complete) in "
                  f"{self.wall_s:.1f} s ({rate:.2f} samples/s; Cycles {self.render_s:.1f} s)"]
         if self.splits:
@@ -61,33 +60,52 @@ class GenerateSummary:
         return "\n".join(lines)
 
 
-def config_record(cfg: DatasetConfig) -> dict:
-    """The config as stored with the dataset (plain JSON types)."""
-    return cfg.model_dump(mode="json")
+def prepare_output(cfg: DatasetConfig, out_dir: Path) -> str | None:
+    """Create ``out_dir`` or check that it was made from the same config (else ConfigError).
 
-
-def prepare_output(cfg: DatasetConfig, out_dir: Path) -> None:
-    """Create ``out_dir`` or check that it was made from the same config (else ConfigError)."""
+    A folder whose stored config differs but that holds no complete shard (a run that failed
+    before its first shard, e.g. on a wrong model path) is re-targeted to ``cfg``; the
+    returned note says so. Once any shard is complete the refusal stands."""
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "shards").mkdir(exist_ok=True)
     path = out_dir / CONFIG_FILE
     wanted = config_record(cfg)
+    note = None
     if path.is_file():
-        stored = yaml.safe_load(path.read_text())
-        differences = config_diff(stored, wanted)
-        if differences:
+        differences = config_diff(read_stored_config(path), wanted)
+        if not differences:
+            return None
+        if any_complete_shard(out_dir):
             raise ConfigError(f"{out_dir} was generated from a different config; refusing to "
                               f"resume. Differences (stored -> requested):\n  "
                               + "\n  ".join(differences) + "\nUse a new --out folder.")
-        return
+        note = (f"{out_dir} held no complete shard, so its {CONFIG_FILE} was replaced by this "
+                f"config ({len(differences)} key(s) differed)")
     atomic_write_bytes(path, yaml.safe_dump(wanted, sort_keys=True).encode())
+    return note
 
 
-def write_topology(cfg: DatasetConfig, out_dir: Path) -> None:
-    """Build the body model once here (warms its cache before workers start) and store the
-    dataset's topology."""
+def read_stored_config(path: Path) -> dict:
+    """The config stored in a dataset folder; ConfigError naming the file when unreadable."""
+    try:
+        stored = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as error:
+        raise ConfigError(f"{path} is not a valid dataset config ({error.__class__.__name__}); "
+                          f"delete it if no shard in {path.parent} is complete") from None
+    if not isinstance(stored, dict):
+        raise ConfigError(f"{path} is not a dataset config (a YAML mapping)")
+    return stored
+
+
+def any_complete_shard(out_dir: Path) -> bool:
+    """Whether ``out_dir/shards`` holds a shard with a matching completion record."""
+    return any(complete_record(tar) is not None for tar in (out_dir / "shards").glob("*.tar"))
+
+
+def write_topology(body_model, out_dir: Path) -> None:
+    """Store the dataset's topology (faces, vertex parts, joint names) of ``body_model``."""
     buffer = io.BytesIO()
-    save_topology(buffer, make_body_model(cfg.body))
+    save_topology(buffer, body_model)
     atomic_write_bytes(out_dir / "topology.npz", buffer.getvalue())
 
 
@@ -108,64 +126,6 @@ def remove_partials(out_dir: Path) -> None:
         path.unlink()
 
 
-def _drop_blender_script_paths() -> None:
-    """A parent that imported bpy passes Blender's script folders on sys.path to spawned
-    children, where they would shadow the real ``bpy`` module."""
-    sys.path[:] = [p for p in sys.path if not ("bpy" in Path(p).parts and "scripts" in Path(p).parts)]
-
-
-def run_shard_task(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None) -> dict:
-    """Render one shard in this (worker) process; bpy is imported here only."""
-    _drop_blender_script_paths()
-    from bedlamcc.render.shard_job import render_shard
-    return render_shard(cfg_data, out_dir, plan, progress=progress)
-
-
-_PROGRESS = None  # this worker's progress queue (set by the pool initializer)
-
-
-def _init_worker(progress_queue) -> None:
-    global _PROGRESS
-    _PROGRESS = progress_queue
-
-
-def _run_shard_job(job: tuple[dict, str, ShardPlan]) -> dict:
-    return run_shard_task(*job, progress=_PROGRESS)
-
-
-def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], workers: int,
-              show_progress: bool) -> list[dict]:
-    """Render ``pending`` shards on ``workers`` spawned processes, with a progress bar.
-
-    A failing shard stops the run: the pool is terminated (other shards' partial files are
-    left for the next run to clear) and the worker's error is raised here."""
-    context = multiprocessing.get_context("spawn")
-    progress_queue = context.Queue()
-    tasks_per_child = max(1, cfg.render.restart_every // cfg.shard_size)
-    jobs = [(config_record(cfg), str(out_dir), plan) for plan in pending]
-    records: list[dict] = []
-    with context.Pool(workers, initializer=_init_worker, initargs=(progress_queue,),
-                      maxtasksperchild=tasks_per_child) as pool, \
-            tqdm(total=sum(p.count for p in pending), unit="sample", disable=not show_progress,
-                 smoothing=0.1) as bar:
-        results = pool.imap_unordered(_run_shard_job, jobs)
-        while len(records) < len(jobs):
-            try:
-                records.append(results.next(timeout=0.5))
-            except multiprocessing.TimeoutError:
-                pass
-            _drain(progress_queue, bar)
-    return records
-
-
-def _drain(progress_queue, bar) -> None:
-    try:
-        while True:
-            bar.update(progress_queue.get_nowait())
-    except queue.Empty:
-        pass
-
-
 def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
              shard_range: tuple[int, int] | None = None, show_progress: bool = True,
              executor: str = "local", address: str | None = None) -> GenerateSummary:
@@ -173,23 +133,24 @@ def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
     local processes or, with ``executor="ray"``, on the Ray cluster at ``address``."""
     out_dir = Path(out_dir)
     start = time.perf_counter()
-    prepare_output(cfg, out_dir)
+    body_model = make_body_model(cfg.body)  # a bad model file fails here, before any write
+    note = prepare_output(cfg, out_dir)
     remove_partials(out_dir)
-    write_topology(cfg, out_dir)
+    write_topology(body_model, out_dir)
     plans = plan_shards(cfg.num_samples, cfg.shard_size)
     chosen = select_shards(plans, shard_range)
     pending = [p for p in chosen if complete_record(out_dir / "shards" / f"{p.name}.tar") is None]
     if not pending:
         new_records = []
     elif executor == "ray":
-        from bedlamcc.ray_executor import run_ray
         new_records = run_ray(cfg, out_dir, pending, address, show_progress)
     else:
         new_records = run_local(cfg, out_dir, pending, workers, show_progress)
     summary = GenerateSummary(out_dir, len(chosen), len(pending), sum(p.count for p in pending),
                               time.perf_counter() - start,
                               sum(r["timing"]["render_s"] for r in new_records),
-                              sum(r["timing"]["wall_s"] for r in new_records))
+                              sum(r["timing"]["wall_s"] for r in new_records),
+                              notes=[*body_model.notes, *([note] if note else [])])
     records = collect_records(out_dir, plans)
     if len(records) == len(plans):
         manifest = write_manifest(out_dir, config_record(cfg), records, __version__)
