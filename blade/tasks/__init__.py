@@ -1,4 +1,5 @@
-"""The networks' tasks on the shared training loop (:mod:`blade.training`): ``tz`` (F^Tz).
+"""The networks' tasks on the shared training loop (:mod:`blade.training`): ``tz`` (F^Tz),
+``pose`` (F^pose; ``POSE`` loads configs and builds models, training binds a body model).
 
 Tasks are looked up by name (``get_task``); a training preset belongs to the task its name
 starts with (``tz-cpu`` -> ``tz``).
@@ -10,7 +11,7 @@ import importlib
 from bedlamcc.errors import ConfigError
 from blade.tasks.base import Task
 
-TASK_MODULES = {"tz": ("blade.tasks.tz", "TZ")}
+TASK_MODULES = {"tz": ("blade.tasks.tz", "TZ"), "pose": ("blade.tasks.pose", "POSE")}
 """Task name -> (module, attribute) of its task object, imported on first use."""
 
 __all__ = ["TASK_MODULES", "Task", "get_task", "task_for_preset"]

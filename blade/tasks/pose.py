@@ -137,3 +137,7 @@ class PoseTask:
         prediction = self.forward(model, batch, device)
         target = {k: batch[k].to(device) for k in ("shape", "rotations", "joints", "vertices")}
         return pose_losses(prediction, target, self.weights)
+
+
+POSE = PoseTask()
+"""The registry's pose task: configs and models only (training uses ``PoseTask(body_model, loss)``)."""
