@@ -55,3 +55,18 @@ TINY_RENDER = ["num_samples=6", "shard_size=3", "render.resolution=[96, 96]", "r
 # which spawned render workers inherit. Look it up instead.
 requires_bpy = pytest.mark.skipif(importlib.util.find_spec("bpy") is None,
                                   reason="bpy (Blender as a module) is not installed")
+
+
+
+def synthetic_body_labels(body_model, index: int, split: str = "train") -> SampleLabels:
+    """Generator-like labels of a sampled body and a random camera (``blade.pose_data``)."""
+    from blade.pose_data import synthetic_pose_sample
+
+    return synthetic_pose_sample(body_model, index, split)["labels"]
+
+
+def synthetic_body_sample(body_model, index: int, split: str = "train") -> dict:
+    """A decoded-sample dict with those labels and ``fake_images``-sized images."""
+    from blade.pose_data import synthetic_pose_sample
+
+    return synthetic_pose_sample(body_model, index, split)
