@@ -37,7 +37,7 @@ def letterbox(rgb: np.ndarray, size: int) -> tuple[torch.Tensor, tuple[float, fl
     height, width = rgb.shape[:2]
     scale = size / max(height, width)
     new_h, new_w = max(1, round(height * scale)), max(1, round(width * scale))
-    pixels = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float() / 255.0
+    pixels = torch.from_numpy(np.array(rgb, copy=True)).permute(2, 0, 1)[None].float() / 255.0
     resized = F.interpolate(pixels, size=(new_h, new_w), mode="bilinear", antialias=True,
                             align_corners=False)[0]
     x0, y0 = (size - new_w) // 2, (size - new_h) // 2

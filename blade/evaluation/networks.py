@@ -3,7 +3,8 @@
 Sources: ``--tz`` is a F^Tz checkpoint, ``gt`` or ``noisy:S`` (Tz_gt (1 + S e), e ~ N(0, 1) seeded
 by the sample index, at least 5 cm); ``--pose`` a F^pose checkpoint (control or finetuned) or
 ``gt``; ``--base-pose`` optionally the unconditioned base network. Every network runs in eval
-mode on the CPU (or ``device``), in batches of the samples given.
+mode on the CPU (or ``device``), one sample at a time: kernels differ with the batch size in
+the last float32 bits, and a resumed evaluation must score exactly as an uninterrupted one.
 """
 from __future__ import annotations
 
@@ -82,8 +83,11 @@ class Networks:
         from blade.data import make_example
         from blade.tasks.tz import TZ
 
-        batch = default_collate([make_example(s, self.tz_cfg.data, None) for s in samples])
-        return self._timed(lambda: TZ.predict(self.tz_model, batch, self.device).numpy())
+        def run():
+            return np.array([TZ.predict(self.tz_model, default_collate([make_example(s, self.tz_cfg.data, None)]),
+                                        self.device).item() for s in samples])
+
+        return self._timed(run)
 
     def meshes(self, samples: list[dict], kind: str, tz: np.ndarray):
         """[(vertices (V, 3), joints (22, 3))] pelvis-relative in camera axes (m) for mesh
@@ -91,7 +95,8 @@ class Networks:
         if kind == "gt" or (kind == "pose" and self.pose is None):
             return [ground_truth_mesh(s["labels"]) for s in samples]
         model, cfg = self.pose if kind == "pose" else self.base
-        return self._timed(lambda: self._pose_forward(model, cfg, samples, tz))
+        return self._timed(lambda: [self._pose_forward(model, cfg, [sample], tz[i:i + 1])[0]
+                                    for i, sample in enumerate(samples)])
 
     @torch.no_grad()
     def _pose_forward(self, model, cfg, samples, tz):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import base64
 import html
-import io
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -194,8 +194,8 @@ def overlay_figure(picked: list[tuple[str, dict, list]], methods: list[str]):
             H, W = sample["seg"].shape
             ax.set_xlim(-0.5, W - 0.5)
             ax.set_ylim(H - 0.5, -0.5)
-            ax.set_title(f"{method[:28]}\n{label} {sample['key']}: IoU {fmt(entry['mIoU'], 3)}, "
-                         f"E_f {fmt(entry['E_f'], 3)} %", fontsize=6)
+            ax.set_title(f"{textwrap.fill(method, 30)}\n{label} {sample['key']}: IoU "
+                         f"{fmt(entry['mIoU'], 3)} %, E_f {fmt(entry['E_f'], 3)} %", fontsize=6)
             ax.axis("off")
     fig.tight_layout()
     return fig

@@ -164,10 +164,20 @@ def _as_photo(image, name: str) -> Photo:
 def _load_pose(path: Path, device):
     """(pose model, its config, a PoseTask bound to the checkpoint's body model)."""
     from blade.checkpoint import load_checkpoint, load_trained_model
-    from blade.tasks.pose import PoseTask, body_model_of_config
+    from blade.tasks.pose import PoseTask
 
     state = load_checkpoint(path, "pose")
-    body_model = body_model_of_config(state["config"])
-    task = PoseTask(body_model)
+    task = PoseTask(body_model_named(state["config"]["model"].get("body_model"), path))
     model, cfg = load_trained_model(path, task)
     return model.eval().to(device), cfg, task
+
+
+def body_model_named(name: str | None, path: Path):
+    """The body model a pose checkpoint predicts (Anny; SMPL-X would need the user's file)."""
+    from bedlamcc.bodies import BodyConfig, make_body_model
+    from bedlamcc.errors import CheckpointError
+
+    if name != "anny":
+        raise CheckpointError(f"{path} predicts {name!r} bodies; blade predict supports Anny "
+                              f"checkpoints (an SMPL-X one needs your licensed model file)")
+    return make_body_model(BodyConfig())
