@@ -208,3 +208,20 @@ def test_train_and_eval_commands_on_real_shards(shard_dataset, tmp_path, capsys)
     assert "1 samples" in capsys.readouterr().out
     assert (run / "eval" / "test-step_00000002-first1" / "tz_eval.md").is_file()
     assert sorted(p.name for p in shard_dataset.iterdir()) == ["manifest.json", "shards"]
+
+
+def test_a_run_is_bit_reproducible_for_a_fixed_seed_and_thread_count(tmp_path):
+    """Two runs of the same config with the same thread count give identical weights (the
+    thread count is part of "the same run": split reductions sum in another order, which is
+    machine-dependent and so only reported in the README, not asserted)."""
+    source = memory_source()
+    overrides = ["steps=3", "checkpoint_every=3"]
+    previous = torch.get_num_threads()
+    weights = {}
+    try:
+        for name, threads in (("a", 1), ("b", 1)):
+            torch.set_num_threads(threads)
+            weights[name] = load_checkpoint(train_tz("tz-tiny", None, tmp_path / name, overrides, source=source))["model"]
+    finally:
+        torch.set_num_threads(previous)
+    assert all(torch.equal(weights["a"][k], weights["b"][k]) for k in weights["a"])
