@@ -58,17 +58,25 @@ _ARM_SEGMENTS = {
 }
 
 
+def quiet_warp() -> None:
+    """Keep NVIDIA Warp (which Anny initialises on import) off stdout: its six-line
+    "Warp ... initialized" banner and "Module ... load on device" lines are info-level logs.
+    Must run before ``anny`` is imported; Warp's own warnings and errors still show."""
+    try:
+        import warp
+    except ImportError:
+        return
+    warp.config.quiet = True  # Warp < 1.10
+    if hasattr(warp, "LOG_WARNING"):  # Warp >= 1.10 replaced ``quiet`` by a log level
+        warp.config.log_level = warp.LOG_WARNING
+
+
 @functools.lru_cache(maxsize=1)
 def load_anny() -> torch.nn.Module:
     """The Anny model (default rig and triangulated topology), float32, built once per
     process. The first construction on a machine builds Anny's cache (~800 MB, ~1 min) under
     ``ANNY_CACHE_DIR`` (default ~/.cache/anny); later ones load it in under a second."""
-    try:
-        import warp
-
-        warp.config.quiet = True
-    except ImportError:
-        pass
+    quiet_warp()
     import anny
 
     return anny.Anny(pose_parameterization="local-ref").to(torch.float32).eval()
