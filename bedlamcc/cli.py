@@ -1,4 +1,4 @@
-"""``bedlamcc`` command line: generate, verify, stats, preview, merge, scene.
+"""``bedlamcc`` command line: generate, config, verify, stats, preview, merge, scene.
 
 Every command reports bad input as one clear line (exit code 2) instead of a traceback.
 """
@@ -8,6 +8,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from bedlamcc.cli_help import HelpFormatter, package_version
 from bedlamcc.errors import BedlamError
 from bedlamcc.presets import SPLITS, dataset_preset_names
 
@@ -34,6 +35,8 @@ def cmd_generate(args) -> int:
     if args.num_samples is not None:
         overrides.append(f"num_samples={args.num_samples}")
     cfg = load_config(args.config, overrides)
+    if args.dry_run:
+        return dry_run(cfg, Path(args.out), args.workers, args.measure)
     shard_range = parse_shard_range(args.shard_range)
     if args.slice:
         index, count = (int(v) for v in args.slice.split("/"))
@@ -41,6 +44,32 @@ def cmd_generate(args) -> int:
     summary = generate(cfg, Path(args.out), workers=args.workers, shard_range=shard_range,
                        show_progress=not args.quiet, executor=args.executor, address=args.address)
     print(summary.text())
+    return 0
+
+
+def dry_run(cfg, out: Path, workers: int, measure: int) -> int:
+    """Print the plan and, unless ``measure`` is 0, an estimate from a short measured render."""
+    from bedlamcc.estimate import estimate_line, measure_rate, plan_text
+
+    print(plan_text(cfg, out), flush=True)
+    if measure > 0:
+        print(f"measuring: rendering {max(2, measure)} samples of this config in a temp folder ...",
+              flush=True)
+        rate = measure_rate(cfg, measure)
+        print(f"  measured render used device {rate.device}")
+        print(estimate_line(cfg.num_samples, rate, workers))
+    return 0
+
+
+def cmd_config(args) -> int:
+    from bedlamcc.config_doc import annotated_yaml
+
+    cfg = load_config(args.config, args.overrides)
+    header = (f"bedlamcc dataset config: {args.config}"
+              + "".join(f" --set {o}" for o in args.overrides)
+              + "\nResolved (every key, defaults included); comments give meaning and units.\n"
+              "Save it, edit it and pass it back: bedlamcc generate --config FILE.yaml ...")
+    print(annotated_yaml(cfg, header), end="")
     return 0
 
 
@@ -86,45 +115,62 @@ def cmd_scene(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="bedlamcc", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="bedlamcc", description=__doc__.splitlines()[0],
+                                     formatter_class=HelpFormatter)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    gen = sub.add_parser("generate", help="render a dataset into shards (resumable)")
+    def command(name: str, help_text: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=help_text, description=help_text, formatter_class=HelpFormatter)
+
+    gen = command("generate", "render a dataset into shards (resumable; --dry-run: plan and estimate only)")
     _config_args(gen)
     gen.add_argument("--out", required=True, help="dataset folder")
-    gen.add_argument("--num-samples", type=int, help="shortcut for --set num_samples=N")
+    gen.add_argument("--num-samples", type=int, help="shortcut for --set num_samples=N (default: the config's)")
     gen.add_argument("--workers", type=int, default=1, help="local render processes")
     gen.add_argument("--shard-range", help="render shards START:STOP only (then `bedlamcc merge`)")
     gen.add_argument("--slice", help="render slice INDEX/COUNT of the shards (e.g. $SLURM_ARRAY_TASK_ID/100)")
-    gen.add_argument("--executor", choices=("local", "ray"), default="local")
+    gen.add_argument("--executor", choices=("local", "ray"), default="local",
+                     help="where shards render: local processes or a Ray cluster")
     gen.add_argument("--address", default=None, help="Ray cluster address (executor ray)")
-    gen.add_argument("--quiet", action="store_true", help="no progress bar")
+    gen.add_argument("--quiet", action="store_true", help="no progress bar: print only the summary")
+    gen.add_argument("--dry-run", action="store_true", help="render nothing: print the plan "
+                     "(samples per split, shards, render settings, what --out holds) and a time "
+                     "and disk estimate")
+    gen.add_argument("--measure", type=int, default=3, metavar="N", help="with --dry-run: "
+                     "samples rendered to measure the rate (the first is not timed; 0: no estimate)")
     gen.set_defaults(func=cmd_generate)
 
-    ver = sub.add_parser("verify", help="check shards against the manifest and labels")
-    ver.add_argument("dataset")
+    con = command("config", "print a preset's resolved config as YAML, every key commented")
+    con.add_argument("config", help=f"preset name ({', '.join(dataset_preset_names())}) or a YAML file")
+    con.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a config key, e.g. render.samples=16")
+    con.set_defaults(func=cmd_config)
+
+    ver = command("verify", "check shards against the manifest and labels")
+    ver.add_argument("dataset", help="dataset folder (bedlamcc generate --out)")
     ver.add_argument("--mask-every", type=int, default=10, help="check the mask of every N-th sample (0: none)")
     ver.add_argument("--min-iou", type=float, default=0.95, help="mask vs projected mesh IoU threshold")
     ver.set_defaults(func=cmd_verify)
 
-    sta = sub.add_parser("stats", help="distribution plots and KS agreement with the config")
-    sta.add_argument("dataset")
+    sta = command("stats", "distribution plots and KS agreement with the config")
+    sta.add_argument("dataset", help="dataset folder")
     sta.add_argument("--out", required=True, help="folder for stats.json and PNG plots")
     sta.set_defaults(func=cmd_stats)
 
-    pre = sub.add_parser("preview", help="contact sheet of samples with the mesh overlaid")
-    pre.add_argument("dataset")
+    pre = command("preview", "contact sheet of samples with the mesh overlaid")
+    pre.add_argument("dataset", help="dataset folder")
     pre.add_argument("--out", required=True, help="PNG file")
-    pre.add_argument("--split", default=None, choices=SPLITS)
+    pre.add_argument("--split", default=None, choices=SPLITS, help="only samples of this split (default: all)")
     pre.add_argument("--n", type=int, default=25, help="number of samples")
     pre.set_defaults(func=cmd_preview)
 
-    mer = sub.add_parser("merge", help="aggregate sliced runs into one manifest")
+    mer = command("merge", "aggregate sliced runs into one manifest")
     mer.add_argument("out", help="dataset folder to complete")
     mer.add_argument("parts", nargs="*", help="other output folders whose shards to move in")
     mer.set_defaults(func=cmd_merge)
 
-    sce = sub.add_parser("scene", help="save the base Blender scene as a .blend")
+    sce = command("scene", "save the base Blender scene as a .blend")
     _config_args(sce)
     sce.add_argument("--out", required=True, help=".blend file")
     sce.set_defaults(func=cmd_scene)

@@ -39,8 +39,9 @@ class DistanceConfig(Strict):
     ``uniform`` (released Unreal script): d uniform in ``uniform``.
     """
 
-    kind: Literal["inverse_mixture", "uniform"] = "inverse_mixture"
-    near_fraction: float = Field(0.8, ge=0.0, le=1.0)
+    kind: Literal["inverse_mixture", "uniform"] = Field(
+        "inverse_mixture", description="inverse_mixture (paper: 1/d uniform per band) or uniform")
+    near_fraction: float = Field(0.8, ge=0.0, le=1.0, description="probability of the near band")
     near: tuple[float, float] = Field((0.3, 1.2), description="near band, metres")
     far: tuple[float, float] = Field((1.2, 10.0), description="far band, metres")
     uniform: tuple[float, float] = Field((6.0, 10.0), description="metres, kind=uniform only")
@@ -60,16 +61,21 @@ class AimNoiseConfig(Strict):
     ``per_distance`` the scale is divided by the distance (released script: N(0,1)·5/d m).
     """
 
-    kind: Literal["gaussian", "uniform", "none"] = "gaussian"
-    scale: float = Field(0.05, ge=0.0, le=5.0)
-    per_distance: bool = False
+    kind: Literal["gaussian", "uniform", "none"] = Field(
+        "gaussian", description="gaussian: N(0, scale); uniform: U(-scale, scale); none")
+    scale: float = Field(0.05, ge=0.0, le=5.0, description="noise scale per axis, m "
+                         "(m·m with per_distance)")
+    per_distance: bool = Field(False, description="divide the scale by the distance d "
+                               "(released script: 5/d)")
 
 
 class TargetConfig(Strict):
     """Which bone the camera looks at. ``random``: uniform over ``bones``; ``cycle``: by index."""
 
-    bones: list[str] = Field(default_factory=lambda: list(SPINE_BONES), min_length=1)
-    selection: Literal["random", "cycle"] = "random"
+    bones: list[str] = Field(default_factory=lambda: list(SPINE_BONES), min_length=1,
+                             description="look-at bones, from " + ", ".join(SPINE_BONES))
+    selection: Literal["random", "cycle"] = Field("random", description="random: uniform over "
+                                                  "bones; cycle: bones[index % len(bones)]")
     offset_z: float = Field(0.0, ge=-2.0, le=2.0, description="added to the target height, m")
     noise: AimNoiseConfig = Field(default_factory=AimNoiseConfig)
 
@@ -85,8 +91,10 @@ class TargetConfig(Strict):
 class FocalConfig(Strict):
     """Dolly zoom: f_d = mm_per_m × distance, then f = U(jitter) × f_d (millimetres)."""
 
-    mm_per_m: float = Field(15.0, gt=0.0, le=200.0)
-    jitter: tuple[float, float] = (0.7, 1.3)
+    mm_per_m: float = Field(15.0, gt=0.0, le=200.0, description="dolly zoom f_d = mm_per_m × "
+                            "d, mm of focal length per m of distance")
+    jitter: tuple[float, float] = Field((0.7, 1.3), description="f = U(low, high) × f_d, "
+                                        "factors (1 = none)")
 
     @field_validator("jitter")
     @classmethod
@@ -101,8 +109,10 @@ class CameraConfig(Strict):
 
     sensor_mm: float = Field(36.0, gt=0.0, le=100.0, description="square sensor side, mm")
     distance: DistanceConfig = Field(default_factory=DistanceConfig)
-    azimuth_deg: tuple[float, float] = (0.0, 360.0)
-    polar_deg: tuple[float, float] = (18.0, 126.0)
+    azimuth_deg: tuple[float, float] = Field((0.0, 360.0), description="camera azimuth about "
+                                             "+Z, uniform in [low, high], degrees")
+    polar_deg: tuple[float, float] = Field((18.0, 126.0), description="camera polar angle from "
+                                           "+Z (up), uniform in [low, high], degrees")
     min_height: float = Field(0.05, ge=0.0, description="lowest camera height above ground, m")
     min_clearance: float = Field(0.05, ge=0.0, description="closest camera to the skin, m")
     min_pelvis_depth: float = Field(0.1, gt=0.0, description="least pelvis depth Tz, m (the aim "
@@ -127,10 +137,13 @@ class SunConfig(Strict):
     """Sun lamp. yaw about +Z and pitch of the light's travel direction (negative = downward),
     degrees; strength in Blender's sun units (W/m²); colour channels drawn independently."""
 
-    yaw_deg: tuple[float, float] = (0.0, 360.0)
-    pitch_deg: tuple[float, float] = (-80.0, -20.0)
-    strength: tuple[float, float] = (1.0, 5.0)
-    color: tuple[float, float] = (0.8, 1.0)
+    yaw_deg: tuple[float, float] = Field((0.0, 360.0), description="sun direction about +Z, "
+                                         "uniform, degrees")
+    pitch_deg: tuple[float, float] = Field((-80.0, -20.0), description="sun elevation of its "
+                                           "travel direction, uniform, degrees (negative = down)")
+    strength: tuple[float, float] = Field((1.0, 5.0), description="sun irradiance, uniform, W/m²")
+    color: tuple[float, float] = Field((0.8, 1.0), description="each RGB channel of the sun "
+                                       "colour, uniform in [low, high] (0-1)")
 
     @field_validator("yaw_deg", "pitch_deg", "strength", "color")
     @classmethod
@@ -143,8 +156,10 @@ class LightingConfig(Strict):
 
     hdri_dir: Path | None = Field(None, description="folder of .hdr/.exr; None = the 8 CC0 "
                                   "studio-light HDRIs shipped inside the bpy wheel")
-    hdri_strength: tuple[float, float] = (0.6, 1.4)
-    hdri_rotation_deg: tuple[float, float] = (0.0, 360.0)
+    hdri_strength: tuple[float, float] = Field((0.6, 1.4), description="sky brightness "
+                                               "factor, uniform in [low, high]")
+    hdri_rotation_deg: tuple[float, float] = Field((0.0, 360.0), description="sky rotation "
+                                                   "about +Z, uniform, degrees")
     sun: SunConfig = Field(default_factory=SunConfig)
 
     @field_validator("hdri_strength", "hdri_rotation_deg")
@@ -156,9 +171,11 @@ class LightingConfig(Strict):
 class AppearanceConfig(Strict):
     """Skin and clothing. Probabilities in [0, 1]; texture_dir holds users' body textures."""
 
-    clothing_probability: float = Field(0.9, ge=0.0, le=1.0)
-    shorts_probability: float = Field(0.3, ge=0.0, le=1.0)
-    pattern_probability: float = Field(0.4, ge=0.0, le=1.0)
+    clothing_probability: float = Field(0.9, ge=0.0, le=1.0, description="share of clothed bodies")
+    shorts_probability: float = Field(0.3, ge=0.0, le=1.0, description="share of clothed "
+                                      "bodies in shorts rather than trousers")
+    pattern_probability: float = Field(0.4, ge=0.0, le=1.0, description="share of garments with "
+                                       "a pattern (stripes, checker, noise) instead of plain")
     texture_dir: Path | None = Field(None, description="folder of skin albedo images in the body "
                                      "model's UV layout (Anny); each is tinted by the skin tone")
     texture_probability: float = Field(1.0, ge=0.0, le=1.0,
@@ -168,13 +185,14 @@ class AppearanceConfig(Strict):
 class RenderConfig(Strict):
     """Cycles settings. resolution is [width, height] in pixels."""
 
-    resolution: tuple[int, int] = (256, 256)
+    resolution: tuple[int, int] = Field((256, 256), description="[width, height], pixels")
     samples: int = Field(32, ge=1, le=4096, description="Cycles samples per pixel")
-    denoise: bool = False
-    device: Literal["auto", "cpu", "gpu"] = "auto"
+    denoise: bool = Field(False, description="OpenImageDenoise on the RGB image")
+    device: Literal["auto", "cpu", "gpu"] = Field("auto", description="auto: a GPU (OptiX, "
+                                                  "CUDA, ...) where Cycles finds one, else CPU")
     threads: int = Field(0, ge=0, le=256, description="Cycles threads per worker; 0 = all")
     restart_every: int = Field(200, ge=1, description="samples per render process lifetime")
-    max_bounces: int = Field(4, ge=0, le=64)
+    max_bounces: int = Field(4, ge=0, le=64, description="Cycles light bounces")
 
     @field_validator("resolution")
     @classmethod
@@ -187,9 +205,9 @@ class RenderConfig(Strict):
 class SplitConfig(Strict):
     """Fractions of samples per split, drawn per sample from its seeded generator."""
 
-    train: float = Field(0.8, ge=0.0, le=1.0)
-    val: float = Field(0.1, ge=0.0, le=1.0)
-    test: float = Field(0.1, ge=0.0, le=1.0)
+    train: float = Field(0.8, ge=0.0, le=1.0, description="fraction of samples in train")
+    val: float = Field(0.1, ge=0.0, le=1.0, description="fraction of samples in val")
+    test: float = Field(0.1, ge=0.0, le=1.0, description="fraction of samples in test")
     holdout_hdris: list[str] = Field(default_factory=list,
                                      description="HDRI file stems used only by the test split")
     holdout_textures: list[str] = Field(default_factory=list,
@@ -215,9 +233,11 @@ class SplitConfig(Strict):
 class DatasetConfig(Strict):
     """A whole dataset: what to sample, how to render it, how to shard it."""
 
-    name: str = "bedlamcc"
-    seed: int = Field(0, ge=0, le=2**63 - 1)
-    num_samples: int = Field(1000, ge=1)
+    name: str = Field("bedlamcc", description="dataset name, stored in the manifest")
+    seed: int = Field(0, ge=0, le=2**63 - 1, description="dataset seed; every draw is seeded "
+                      "by (seed, sample index)")
+    num_samples: int = Field(1000, ge=1, description="samples in the dataset (may grow on "
+                             "resume, never shrink)")
     shard_size: int = Field(100, ge=1, le=100_000, description="samples per tar shard")
     splits: SplitConfig = Field(default_factory=SplitConfig)
     camera: CameraConfig = Field(default_factory=CameraConfig)

@@ -48,8 +48,9 @@ def _run_shard_job(job: tuple[dict, str, ShardPlan]) -> dict:
 
 
 def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], workers: int,
-              show_progress: bool) -> list[dict]:
-    """Render ``pending`` shards on ``workers`` spawned processes, with a progress bar."""
+              show_progress: bool, on_record=None) -> list[dict]:
+    """Render ``pending`` shards on ``workers`` spawned processes, with a progress bar;
+    ``on_record(record)`` is called as each shard completes."""
     context = multiprocessing.get_context("spawn")
     progress_queue = context.Queue()
     tasks_per_child = max(1, cfg.render.restart_every // cfg.shard_size)
@@ -63,10 +64,16 @@ def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], worke
         while len(records) < len(jobs):
             try:
                 records.append(results.next(timeout=0.5))
+                _report(on_record, records[-1])
             except multiprocessing.TimeoutError:
                 pass
             _drain(progress_queue, bar)
     return records
+
+
+def _report(on_record, record: dict) -> None:
+    if on_record is not None:
+        on_record(record)
 
 
 def _drain(progress_queue, bar) -> None:
@@ -78,7 +85,7 @@ def _drain(progress_queue, bar) -> None:
 
 
 def run_ray(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], address: str | None,
-            show_progress: bool) -> list[dict]:
+            show_progress: bool, on_record=None) -> list[dict]:
     """Render ``pending`` shards as Ray tasks; ``address`` None starts a local Ray instance."""
     try:
         import ray
@@ -94,4 +101,5 @@ def run_ray(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], address
             record = ray.get(done[0])
             records.append(record)
             bar.update(record["count"])
+            _report(on_record, record)
     return records

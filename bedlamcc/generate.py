@@ -9,6 +9,7 @@ complete and by ``bedlamcc merge`` for sliced runs.
 from __future__ import annotations
 
 import io
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +21,7 @@ from tqdm import tqdm
 from bedlamcc import __version__
 from bedlamcc.bodies import make_body_model
 from bedlamcc.config import ConfigError, DatasetConfig, config_diff, config_record
+from bedlamcc.estimate import first_shard_announcer
 from bedlamcc.executors import run_local, run_ray
 from bedlamcc.shards import (
     ShardPlan,
@@ -63,26 +65,63 @@ class GenerateSummary:
 def prepare_output(cfg: DatasetConfig, out_dir: Path) -> str | None:
     """Create ``out_dir`` or check that it was made from the same config (else ConfigError).
 
-    A folder whose stored config differs but that holds no complete shard (a run that failed
-    before its first shard, e.g. on a wrong model path) is re-targeted to ``cfg``; the
-    returned note says so. Once any shard is complete the refusal stands."""
+    Growing is allowed: a folder made from the same config with a smaller ``num_samples``
+    takes the larger one (samples are seeded by index, so the existing ones stay identical;
+    ``generate`` redoes the old plan's last shard if its sample count changes). Shrinking is
+    refused. A folder whose stored config differs but that holds no complete shard (a run that
+    failed before its first shard, e.g. on a wrong model path) is re-targeted to ``cfg``. The
+    returned note (or None) says what happened to the stored config."""
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "shards").mkdir(exist_ok=True)
     path = out_dir / CONFIG_FILE
     wanted = config_record(cfg)
     note = None
     if path.is_file():
-        differences = config_diff(read_stored_config(path), wanted)
+        stored = read_stored_config(path)
+        differences = config_diff(stored, wanted)
         if not differences:
             return None
-        if any_complete_shard(out_dir):
-            raise ConfigError(f"{out_dir} was generated from a different config; refusing to "
-                              f"resume. Differences (stored -> requested):\n  "
-                              + "\n  ".join(differences) + "\nUse a new --out folder.")
-        note = (f"{out_dir} held no complete shard, so its {CONFIG_FILE} was replaced by this "
-                f"config ({len(differences)} key(s) differed)")
+        if growth_of(stored, wanted) is not None:
+            note = growth_note(stored, cfg)
+            (out_dir / "manifest.json").unlink(missing_ok=True)  # rewritten once complete
+        elif any_complete_shard(out_dir):
+            raise ConfigError(refusal(out_dir, stored, wanted, differences))
+        else:
+            note = (f"{out_dir} held no complete shard, so its {CONFIG_FILE} was replaced by this "
+                    f"config ({len(differences)} key(s) differed)")
     atomic_write_bytes(path, yaml.safe_dump(wanted, sort_keys=True).encode())
     return note
+
+
+def growth_of(stored: dict, wanted: dict) -> tuple[int, int] | None:
+    """(old, new) ``num_samples`` when ``wanted`` is ``stored`` grown, else None."""
+    old, new = stored.get("num_samples"), wanted.get("num_samples")
+    same_otherwise = config_diff({**stored, "num_samples": new}, wanted) == []
+    if same_otherwise and isinstance(old, int) and isinstance(new, int) and new > old:
+        return old, new
+    return None
+
+
+def growth_note(stored: dict, cfg: DatasetConfig) -> str:
+    """The summary line of a grown dataset: which old shard is kept and which is redone."""
+    old_plans = plan_shards(stored["num_samples"], cfg.shard_size)
+    new_plans = plan_shards(cfg.num_samples, cfg.shard_size)
+    redone = [p.name for p, q in zip(old_plans, new_plans) if p.count != q.count]
+    kept = len(old_plans) - len(redone)
+    return (f"grew the dataset from {stored['num_samples']} to {cfg.num_samples} samples: "
+            f"{kept} complete shard(s) of the old plan kept"
+            + (f", {redone[0]} (the old plan's last, partial shard) redone" if redone else "")
+            + f", {len(new_plans) - len(old_plans)} new shard(s)")
+
+
+def refusal(out_dir: Path, stored: dict, wanted: dict, differences: list[str]) -> str:
+    """Why a folder of another config cannot be resumed (growing is the one change allowed)."""
+    old, new = stored.get("num_samples"), wanted.get("num_samples")
+    hint = ("\nShrinking is not supported (num_samples may only grow); use a new --out folder "
+            "or read only the first samples." if isinstance(old, int) and isinstance(new, int)
+            and new < old and len(differences) == 1 else "\nUse a new --out folder.")
+    return (f"{out_dir} was generated from a different config; refusing to resume. "
+            f"Differences (stored -> requested):\n  " + "\n  ".join(differences) + hint)
 
 
 def read_stored_config(path: Path) -> dict:
@@ -95,6 +134,15 @@ def read_stored_config(path: Path) -> dict:
     if not isinstance(stored, dict):
         raise ConfigError(f"{path} is not a dataset config (a YAML mapping)")
     return stored
+
+
+def plan_record(out_dir: Path, plan: ShardPlan) -> dict | None:
+    """The completion record of ``plan``'s shard if it is complete **and** holds exactly the
+    plan's samples (a grown dataset's old last shard is complete but short: redone)."""
+    record = complete_record(out_dir / "shards" / f"{plan.name}.tar")
+    if record is None or record.get("first_index") != plan.first or record.get("count") != plan.count:
+        return None
+    return record
 
 
 def any_complete_shard(out_dir: Path) -> bool:
@@ -128,9 +176,11 @@ def remove_partials(out_dir: Path) -> None:
 
 def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
              shard_range: tuple[int, int] | None = None, show_progress: bool = True,
-             executor: str = "local", address: str | None = None) -> GenerateSummary:
+             executor: str = "local", address: str | None = None, say=None) -> GenerateSummary:
     """Render every missing shard of ``cfg`` (or of a slice) into ``out_dir``, on ``workers``
-    local processes or, with ``executor="ray"``, on the Ray cluster at ``address``."""
+    local processes or, with ``executor="ray"``, on the Ray cluster at ``address``. A run of
+    more than ``estimate.LARGE_RUN`` samples passes a time and disk estimate, from its first
+    shard, to ``say`` (default: a line on stderr)."""
     out_dir = Path(out_dir)
     start = time.perf_counter()
     body_model = make_body_model(cfg.body)  # a bad model file fails here, before any write
@@ -139,13 +189,15 @@ def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
     write_topology(body_model, out_dir)
     plans = plan_shards(cfg.num_samples, cfg.shard_size)
     chosen = select_shards(plans, shard_range)
-    pending = [p for p in chosen if complete_record(out_dir / "shards" / f"{p.name}.tar") is None]
+    pending = [p for p in chosen if plan_record(out_dir, p) is None]
+    announce = first_shard_announcer(sum(p.count for p in pending), out_dir, workers,
+                                     say or _to_stderr)
     if not pending:
         new_records = []
     elif executor == "ray":
-        new_records = run_ray(cfg, out_dir, pending, address, show_progress)
+        new_records = run_ray(cfg, out_dir, pending, address, show_progress, announce)
     else:
-        new_records = run_local(cfg, out_dir, pending, workers, show_progress)
+        new_records = run_local(cfg, out_dir, pending, workers, show_progress, announce)
     summary = GenerateSummary(out_dir, len(chosen), len(pending), sum(p.count for p in pending),
                               time.perf_counter() - start,
                               sum(r["timing"]["render_s"] for r in new_records),
@@ -158,9 +210,13 @@ def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
     return summary
 
 
+def _to_stderr(line: str) -> None:
+    tqdm.write(line, file=sys.stderr)
+
+
 def collect_records(out_dir: Path, plans: list[ShardPlan]) -> list[dict]:
     """Completion records of every complete shard of the plan."""
-    records = [complete_record(out_dir / "shards" / f"{p.name}.tar") for p in plans]
+    records = [plan_record(out_dir, p) for p in plans]
     return [r for r in records if r is not None]
 
 

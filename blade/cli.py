@@ -12,31 +12,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from bedlamcc.cli_help import HelpFormatter, package_version as _version  # stdlib only
 from bedlamcc.errors import BedlamError, ConfigError  # light: no torch
 from bedlamcc.presets import SPLITS
 
-
-
-class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Shows "(default: X)" after every option that has a default; required options and options
-    whose help states their default themselves are left as written."""
-
-    def _get_help_string(self, action: argparse.Action) -> str:
-        text = action.help or ""
-        default = action.default
-        if ("%(default)" in text or action.required or default is None or default is argparse.SUPPRESS
-                or default is False or default == []):
-            return text
-        return text + " (default: %(default)s)"
-
-
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("bedlamcc")
-    except PackageNotFoundError:
-        return "unknown (not installed)"
 
 
 def positive_int(text: str) -> int:

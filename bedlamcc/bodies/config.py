@@ -46,7 +46,8 @@ class SmplxConfig(_Section):
 
     model_path: Path | None = Field(None, description=(
         "SMPL-X .npz file, or a folder holding SMPLX_{NEUTRAL,MALE,FEMALE}.npz"))
-    gender: Literal["neutral", "male", "female"] = "neutral"
+    gender: Literal["neutral", "male", "female"] = Field("neutral", description="which "
+                                                         "SMPL-X model file")
     num_betas: int = Field(10, ge=1, le=300, description=(
         "shape coefficients used (capped by the file's shape space)"))
     beta_std: float = Field(1.0, ge=0.0, le=5.0, description="std of each beta, N(0, std)")
@@ -68,7 +69,8 @@ class PoseConfig(_Section):
     """Where poses come from: ``procedural`` archetypes (no data needed) or ``motion`` files
     (AMASS / BEDLAM SMPL-X npz, see ``bedlamcc.bodies.motion``)."""
 
-    source: Literal["procedural", "motion"] = "procedural"
+    source: Literal["procedural", "motion"] = Field("procedural", description="procedural "
+                                                    "archetypes or motion files")
     archetypes: dict[str, Annotated[float, Field(ge=0.0)]] = Field(
         default_factory=_default_archetypes, description=(
             "relative weight of each archetype (missing ones: 0): " + ", ".join(ARCHETYPE_NAMES)))
@@ -103,7 +105,8 @@ class PoseConfig(_Section):
 class BodyConfig(_Section):
     """The ``body:`` section of the dataset YAML."""
 
-    model: Literal["anny", "smplx"] = "anny"
+    model: Literal["anny", "smplx"] = Field("anny", description="anny (free, shipped) or "
+                                            "smplx (your own model file)")
     anny: AnnyConfig = Field(default_factory=AnnyConfig)
     smplx: SmplxConfig = Field(default_factory=SmplxConfig)
     pose: PoseConfig = Field(default_factory=PoseConfig)

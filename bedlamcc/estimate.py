@@ -1,0 +1,148 @@
+"""What a generate run would do and cost: the plan (samples per split, shards, render
+settings, what the output folder already holds) and a time and disk estimate from a measured
+render rate (``bedlamcc generate --dry-run``; large real runs print the estimate line after
+their first shard).
+
+Rates are per render worker: ``seconds_per_sample`` is wall time of one worker, so a dataset
+costs ``num_samples × seconds_per_sample`` worker-seconds however it is split.
+"""
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from bedlamcc.config import DatasetConfig, config_diff, config_record
+from bedlamcc.presets import SPLITS
+from bedlamcc.shards import plan_shards
+
+LARGE_RUN = 1000
+"""Runs of more samples than this print the estimate line once their first shard is done."""
+
+
+@dataclass
+class RenderRate:
+    """A measured render rate of one worker on this machine."""
+
+    seconds_per_sample: float  # wall time per sample, s
+    bytes_per_sample: float  # shard bytes on disk per sample (tar headers included)
+    samples: int  # how many samples the rate was measured on
+    source: str  # where it was measured, for the printed line
+    device: str | None = None  # the Cycles device the measured render used
+
+
+def rate_from_records(records: list[dict], out_dir: Path, source: str) -> RenderRate:
+    """A rate from shard completion records (their ``timing.wall_s`` excludes the worker's
+    scene set-up) and the shards' sizes on disk."""
+    count = sum(r["count"] for r in records)
+    seconds = sum(r["timing"]["wall_s"] for r in records)
+    size = sum((Path(out_dir) / r["path"]).stat().st_size for r in records)
+    return RenderRate(seconds / count, size / count, count, source)
+
+
+def measure_rate(cfg: DatasetConfig, samples: int = 3) -> RenderRate:
+    """Render the first ``samples`` samples of ``cfg`` (one per shard, on one worker process)
+    into a temp folder and time every one after the first (the first pays Cycles' warm-up)."""
+    from bedlamcc.executors import run_local
+    from bedlamcc.shards import iter_raw_samples, decode_sample
+
+    samples = max(2, samples)
+    trial = cfg.model_copy(update={"num_samples": samples, "shard_size": 1})
+    with tempfile.TemporaryDirectory(prefix="bedlamcc-estimate-") as folder:
+        (Path(folder) / "shards").mkdir()
+        plans = plan_shards(samples, 1)
+        records = sorted(run_local(trial, Path(folder), plans, 1, False), key=lambda r: r["first_index"])
+        rate = rate_from_records(records[1:], Path(folder),
+                                 f"measured here on {samples - 1} sample(s) after a first one")
+        first = decode_sample(next(iter_raw_samples(Path(folder) / records[0]["path"])))
+        rate.device = first["labels"].render.get("device")
+    return rate
+
+
+def duration_text(seconds: float) -> str:
+    """``42 s``, ``12.5 min``, ``3.2 h`` or ``530 days``."""
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.1f} min"
+    if seconds < 2 * 86400:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:,.0f} days" if seconds >= 100 * 86400 else f"{seconds / 86400:.1f} days"
+
+
+def bytes_text(size: float) -> str:
+    """Decimal units: ``490 KB``, ``1.0 TB``."""
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("KB", 1e3)):
+        if size >= scale:
+            return f"{size / scale:.3g} {unit}"
+    return f"{size:.0f} B"
+
+
+def estimate_line(num_samples: int, rate: RenderRate, workers: int = 1) -> str:
+    """One line: worker time (and worker-days), wall time on ``workers``, disk, and where the
+    rate came from."""
+    total = num_samples * rate.seconds_per_sample
+    work = (f"{total / 86400:,.0f} worker-days" if total >= 2 * 86400
+            else f"{duration_text(total)} of worker time")
+    wall = (f"; {duration_text(total / workers)} on {workers} workers with their own cores"
+            if workers > 1 else "")
+    return (f"estimate for {num_samples:,} samples: {rate.seconds_per_sample:.3g} s/sample per "
+            f"worker -> {work}{wall}; "
+            f"{bytes_text(num_samples * rate.bytes_per_sample)} on disk "
+            f"({bytes_text(rate.bytes_per_sample)}/sample); rate {rate.source}")
+
+
+def expected_splits(cfg: DatasetConfig) -> dict[str, float]:
+    """Expected samples per split (each sample draws its split from the fractions)."""
+    return {name: cfg.num_samples * getattr(cfg.splits, name) for name in SPLITS}
+
+
+def folder_status(cfg: DatasetConfig, out_dir: Path) -> str:
+    """What ``out_dir`` already holds for ``cfg``: nothing, complete shards, or a refusal."""
+    from bedlamcc.generate import CONFIG_FILE, any_complete_shard, growth_of, plan_record, read_stored_config
+
+    out_dir = Path(out_dir)
+    plans = plan_shards(cfg.num_samples, cfg.shard_size)
+    if not (out_dir / CONFIG_FILE).is_file():
+        return f"{out_dir}: new folder; all {len(plans):,} shards to render"
+    stored = read_stored_config(out_dir / CONFIG_FILE)
+    differences = config_diff(stored, config_record(cfg))
+    if differences and growth_of(stored, config_record(cfg)) is None and any_complete_shard(out_dir):
+        return (f"{out_dir}: made from another config ({len(differences)} key(s) differ, e.g. "
+                f"{differences[0]}); generate would refuse it")
+    done = [p for p in plans if plan_record(out_dir, p) is not None]
+    todo = sum(p.count for p in plans) - sum(p.count for p in done)
+    grown = " (grown from %d samples)" % stored["num_samples"] if differences else ""
+    return (f"{out_dir}: {len(done):,} of {len(plans):,} shards complete{grown}; "
+            f"{len(plans) - len(done):,} to render ({todo:,} samples)")
+
+
+def plan_text(cfg: DatasetConfig, out_dir: Path) -> str:
+    """What ``bedlamcc generate`` would render, without rendering."""
+    plans = plan_shards(cfg.num_samples, cfg.shard_size)
+    splits = ", ".join(f"{name} {n:,.0f}" for name, n in expected_splits(cfg).items())
+    render = cfg.render
+    return "\n".join([
+        f"plan for {cfg.name} (seed {cfg.seed}):",
+        f"  samples: {cfg.num_samples:,} in {len(plans):,} shard(s) of {cfg.shard_size}; "
+        f"expected per split: {splits}",
+        f"  render: {render.resolution[0]}x{render.resolution[1]} px, {render.samples} samples per "
+        f"pixel, denoise {'on' if render.denoise else 'off'}, device {render.device}, "
+        f"threads {render.threads or 'all'} per worker",
+        f"  body: {cfg.body.model}, poses {cfg.body.pose.source}",
+        f"  {folder_status(cfg, out_dir)}",
+    ])
+
+
+def first_shard_announcer(num_samples: int, out_dir: Path, workers: int, say):
+    """A callback for each finished shard record that, for a run of more than ``LARGE_RUN``
+    samples, calls ``say(estimate line)`` once, from the first shard's measured rate."""
+    state = {"done": num_samples <= LARGE_RUN}
+
+    def on_record(record: dict) -> None:
+        if not state["done"]:
+            state["done"] = True
+            rate = rate_from_records([record], out_dir, f"of this run's first shard ({record['count']} samples)")
+            say(estimate_line(num_samples, rate, workers))
+
+    return on_record
