@@ -1,2 +1,38 @@
-"""bedlamcc: a Blender-driven generator of close-range synthetic humans with exact labels."""
+"""bedlamcc: a Blender-driven generator of close-range synthetic humans with exact labels.
+
+Public API (imported lazily, so ``import bedlamcc`` loads neither numpy, torch nor Blender)::
+
+    cfg = bedlamcc.load_config("quickstart", ["num_samples=8"])   # a DatasetConfig
+    summary = bedlamcc.generate_dataset(cfg, "data/quick")         # renders (needs bpy)
+    for sample in bedlamcc.iter_samples("data/quick", split="train"):
+        sample["rgb"], sample["depth"], sample["seg"], sample["labels"].tz
+
+``generate_dataset`` is ``bedlamcc.generate.generate`` (``bedlamcc.generate`` is its module).
+Shapes, units and conventions: README (dataset card) and docs/CONTRACTS.md.
+"""
+from bedlamcc._lazy import lazy_getattr
+
 __version__ = "0.1.0"
+
+_PUBLIC = {
+    "DatasetConfig": "bedlamcc.config", "load_config": "bedlamcc.config",
+    "generate_dataset": "bedlamcc.generate", "GenerateSummary": "bedlamcc.generate",
+    "plan_text": "bedlamcc.estimate", "measure_rate": "bedlamcc.estimate",
+    "estimate_line": "bedlamcc.estimate",
+    "iter_samples": "bedlamcc.shards", "load_manifest": "bedlamcc.shards",
+    "load_topology": "bedlamcc.shards", "shard_paths": "bedlamcc.shards",
+    "decode_sample": "bedlamcc.shards",
+    "webdataset_decoders": "bedlamcc.wds", "sample_labels": "bedlamcc.wds",
+    "SampleLabels": "bedlamcc.labels", "CameraLabels": "bedlamcc.labels",
+    "JOINT_NAMES": "bedlamcc.skeleton", "PART_NAMES": "bedlamcc.skeleton",
+    "verify_dataset": "bedlamcc.verify", "dataset_stats": "bedlamcc.stats",
+    "write_preview": "bedlamcc.preview", "merge_datasets": "bedlamcc.merge",
+    "BedlamError": "bedlamcc.errors", "ConfigError": "bedlamcc.errors",
+    "ShardError": "bedlamcc.errors", "DatasetError": "bedlamcc.errors",
+}
+__all__ = ["__version__", *_PUBLIC]
+__getattr__ = lazy_getattr(__name__, _PUBLIC, {"generate_dataset": "generate"})
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

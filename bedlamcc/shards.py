@@ -72,6 +72,14 @@ def decode_depth_exr(data: bytes) -> np.ndarray:
     return np.asarray(channels["Z"].pixels, dtype=np.float32)
 
 
+def decode_mask_png(data: bytes) -> np.ndarray:
+    """A ``{key}.seg.png`` mask as uint8 (H, W): 0 background, part id + 1 on the person."""
+    image = Image.open(io.BytesIO(data))
+    if image.mode not in ("L", "P"):
+        raise ValueError(f"mask PNG has mode {image.mode!r}, expected one 8-bit channel ('L')")
+    return np.asarray(image, dtype=np.uint8)
+
+
 def encode_sample(rgb: np.ndarray, depth: np.ndarray, seg: np.ndarray,
                   labels: SampleLabels) -> dict[str, bytes]:
     """The files of one sample, by extension."""
@@ -92,7 +100,7 @@ def decode_sample(raw: dict) -> dict:
         raise ShardError(f"sample {key}: missing file(s) {[f'{key}.{e}' for e in missing]}")
     try:
         rgb = np.asarray(Image.open(io.BytesIO(raw["png"])).convert("RGB"))
-        seg = np.asarray(Image.open(io.BytesIO(raw["seg.png"])))
+        seg = decode_mask_png(raw["seg.png"])
         depth = decode_depth_exr(raw["depth.exr"])
         labels = SampleLabels.from_files(raw["json"], raw["npz"])
     except LabelError as error:

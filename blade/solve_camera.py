@@ -42,7 +42,7 @@ class SolveResults:
     tz_source: str = "gt"
 
 
-def _sample_inputs(sample):
+def camera_inputs(sample):
     """Solver inputs from a shard sample (docs/CONTRACTS.md).
 
     ``labels`` is a ``bedlamcc.labels.SampleLabels`` (``K, R, t`` in ``labels.camera``) or a
@@ -105,7 +105,7 @@ def solve_dataset(
     source = tz_source if isinstance(tz_source, str) else getattr(tz_source, "__name__", "callable")
     results = SolveResults(tz_source=source)
     for i, sample in enumerate(samples):
-        inp = _sample_inputs(sample)
+        inp = camera_inputs(sample)
         tz = pick_tz(i, sample, inp)
         for name in methods:
             kwargs = (solver_kwargs or {}) if name == "blade" else {}

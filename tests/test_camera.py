@@ -145,12 +145,12 @@ def test_solve_dataset_and_report(body, tmp_path):
 
 
 def test_sample_inputs_reads_sample_labels():
-    from blade.solve_camera import _sample_inputs
+    from blade.solve_camera import camera_inputs
     from tests.helpers import fake_images, fake_labels
 
     labels = fake_labels(3)
     seg = fake_images(3)[2]
-    inputs = _sample_inputs(dict(key=labels.key, labels=labels, seg=seg))
+    inputs = camera_inputs(dict(key=labels.key, labels=labels, seg=seg))
     cam = labels.camera
     expected = labels.vertices_world @ np.asarray(cam.R).T + cam.t - np.asarray(labels.T)
     assert np.allclose(inputs["vertices_rel"], expected, atol=1e-6)
