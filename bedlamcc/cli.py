@@ -84,7 +84,7 @@ def cmd_verify(args) -> int:
 def cmd_stats(args) -> int:
     from bedlamcc.stats import dataset_stats
 
-    result = dataset_stats(Path(args.dataset), Path(args.out))
+    result = dataset_stats(Path(args.dataset), Path(args.out), show_progress=True)
     print(result.text())
     return 0
 
@@ -92,7 +92,8 @@ def cmd_stats(args) -> int:
 def cmd_preview(args) -> int:
     from bedlamcc.preview import write_preview
 
-    path = write_preview(Path(args.dataset), Path(args.out), split=args.split, count=args.n)
+    path = write_preview(Path(args.dataset), Path(args.out), split=args.split, count=args.n,
+                         show_progress=True)
     print(f"wrote {path}")
     return 0
 

@@ -15,10 +15,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
 
 from bedlamcc.bodies import JOINT_PARENTS  # noqa: E402
 from bedlamcc.errors import DatasetError  # noqa: E402
-from bedlamcc.shards import iter_samples, load_topology  # noqa: E402
+from bedlamcc.shards import iter_samples, load_manifest, load_topology  # noqa: E402
 from bedlamcc.verify import projected_mask  # noqa: E402
 
 def draw_skeleton(ax, labels) -> None:
@@ -48,9 +49,17 @@ def draw_tile(ax, sample: dict, faces: np.ndarray) -> None:
     ax.axis("off")
 
 
-def write_preview(dataset_dir: Path, out: Path, split: str | None = None, count: int = 25) -> Path:
+def split_size(manifest: dict, split: str | None) -> int:
+    """Samples of ``split`` (all when None) by the manifest."""
+    return manifest["num_samples"] if split is None else manifest["splits"].get(split, 0)
+
+
+def write_preview(dataset_dir: Path, out: Path, split: str | None = None, count: int = 25,
+                  show_progress: bool = False) -> Path:
     """Draw the first ``count`` samples (of ``split``) into a square-ish grid PNG."""
-    samples = list(itertools.islice(iter_samples(dataset_dir, split), count))
+    found = itertools.islice(iter_samples(dataset_dir, split), count)
+    total = min(count, split_size(load_manifest(dataset_dir), split))
+    samples = list(tqdm(found, total=total, unit="sample", desc="read samples", disable=not show_progress))
     if not samples:
         raise DatasetError(f"{dataset_dir} has no samples{f' in split {split}' if split else ''}")
     faces = load_topology(dataset_dir)["faces"]

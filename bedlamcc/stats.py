@@ -19,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy import stats as sps  # noqa: E402
+from tqdm import tqdm  # noqa: E402
 
 from bedlamcc.config import DatasetConfig  # noqa: E402
 from bedlamcc.sampling import sample_distance, sample_focal_mm  # noqa: E402
@@ -30,12 +31,16 @@ ALPHA = 0.01
 REFERENCE_DRAWS = 20_000
 
 
-def read_label_table(dataset_dir: Path) -> list[dict]:
-    """The JSON labels of every sample, in key order."""
+def read_label_table(dataset_dir: Path, show_progress: bool = False) -> list[dict]:
+    """The JSON labels of every sample, in key order (a progress bar with ETA on request)."""
     rows = []
-    for shard in load_manifest(dataset_dir)["shards"]:
-        for raw in iter_raw_samples(Path(dataset_dir) / shard["path"]):
-            rows.append(json.loads(raw["json"]))
+    shards = load_manifest(dataset_dir)["shards"]
+    with tqdm(total=sum(s["count"] for s in shards), unit="sample", desc="read labels",
+              disable=not show_progress) as bar:
+        for shard in shards:
+            for raw in iter_raw_samples(Path(dataset_dir) / shard["path"]):
+                rows.append(json.loads(raw["json"]))
+                bar.update()
     return rows
 
 
@@ -198,11 +203,11 @@ def _tz_cdf(rows: list[dict], cfg: DatasetConfig, out_dir: Path) -> None:
     plt.close(fig)
 
 
-def dataset_stats(dataset_dir: Path, out_dir: Path) -> StatsResult:
+def dataset_stats(dataset_dir: Path, out_dir: Path, show_progress: bool = False) -> StatsResult:
     """Compute, plot and write the statistics of a dataset."""
     manifest = load_manifest(dataset_dir)
     cfg = DatasetConfig.model_validate(manifest["config"])
-    rows = read_label_table(dataset_dir)
+    rows = read_label_table(dataset_dir, show_progress)
     out_dir.mkdir(parents=True, exist_ok=True)
     tests = distribution_tests(cfg, rows)
     table = {

@@ -137,9 +137,11 @@ def verify_dataset(dataset_dir: Path, mask_every: int = 10, min_iou: float = 0.9
     except (ShardError, OSError, ValueError, KeyError) as error:
         report.problems.append(str(error))
         return report
-    for shard in tqdm(manifest["shards"], unit="shard", disable=not show_progress):
-        check_shard(Path(dataset_dir), shard, report, faces, mask_every, min_iou)
     total = sum(s["count"] for s in manifest["shards"])
+    with tqdm(total=total, unit="sample", disable=not show_progress, desc="verify") as bar:
+        for shard in manifest["shards"]:
+            check_shard(Path(dataset_dir), shard, report, faces, mask_every, min_iou)
+            bar.update(shard["count"])
     if total != manifest["num_samples"]:
         report.problems.append(f"manifest: shards hold {total} samples, num_samples says {manifest['num_samples']}")
     return report
