@@ -2,8 +2,8 @@
 
 :func:`solve_dataset` runs each method on every sample (ground-truth mesh in camera orientation,
 GT person mask, a pelvis depth from ``tz_source``) and scores it; :func:`write_report` writes
-``camera_report.md``, ``camera_report.json`` and ``camera_overlays.png`` (mask vs solved
-silhouette).  Per-sample metrics (see :mod:`blade.metrics`): ``E_f`` (relative), ``E_Txy`` (m),
+``camera_report.md``, ``camera_report.json`` and ``camera_overlays.png`` (the first samples'
+RGB with the mask's and every method's silhouette outline, :mod:`blade.overlays`).  Per-sample metrics (see :mod:`blade.metrics`): ``E_f`` (relative), ``E_Txy`` (m),
 ``E_Tz`` (m), ``mIoU`` and ``P-mIoU`` (percent; the solved mesh's hard silhouette and part map
 against the GT mask and segmentation).  The principal point is the image centre for all methods.
 """
@@ -20,6 +20,7 @@ from bedlamcc.errors import ConfigError
 from blade.baselines import cliff_camera, constant_focal_camera, zolly_camera
 from blade.camera import solve_camera
 from blade.metrics import depth_error, focal_error, part_iou, rasterize_parts, translation_xy_error
+from blade.overlays import add_method, overlay_entry, overlay_figure
 from blade.report import ReportWriter, markdown_table
 
 METHODS = {
@@ -34,8 +35,9 @@ METRICS = ("E_f", "E_Txy", "E_Tz", "mIoU", "P-mIoU", "seconds")
 @dataclass
 class SolveResults:
     """``rows``: one dict per (sample, method) with ``key``, ``method``, ``f_px``, ``T`` and the
-    :data:`METRICS`; ``overlays``: ``key``, ``mask``, ``silhouette`` (H, W) bool of the first
-    samples (solver); ``tz_source``: its description."""
+    :data:`METRICS`; ``overlays``: tiles of the first samples (``blade.overlays.overlay_entry``:
+    ``key``, ``rgb``, ``mask``, per-method ``silhouettes`` and ``iou``); ``tz_source``: its
+    description."""
 
     rows: list = field(default_factory=list)
     overlays: list = field(default_factory=list)
@@ -107,6 +109,7 @@ def solve_dataset(
     for i, sample in enumerate(samples):
         inp = camera_inputs(sample)
         tz = pick_tz(i, sample, inp)
+        overlay = overlay_entry(inp["key"], sample.get("rgb"), inp["mask"]) if i < n_overlays else None
         for name in methods:
             kwargs = (solver_kwargs or {}) if name == "blade" else {}
             start = time.perf_counter()
@@ -115,8 +118,10 @@ def solve_dataset(
             H, W = inp["mask"].shape
             parts = rasterize_parts(inp["vertices_rel"] + sol.T, faces, sol.K, H, W, vertex_part)
             results.rows.append(_score(inp, sol, parts, name, seconds, n_parts))
-            if name == "blade" and len(results.overlays) < n_overlays:
-                results.overlays.append(dict(key=inp["key"], mask=inp["mask"], silhouette=parts > 0))
+            if overlay is not None:
+                add_method(overlay, name, parts > 0, sol.iou)
+        if overlay is not None:
+            results.overlays.append(overlay)
     return results
 
 
@@ -169,20 +174,5 @@ def write_report(results, out_dir):
                                            rows=results.rows))
     writer.markdown("camera_report.md", markdown(results, summary))
     if results.overlays:
-        writer.figure("camera_overlays.png", _overlay_figure(results.overlays), dpi=100)
+        writer.figure("camera_overlays.png", overlay_figure(results.overlays), dpi=100)
     return writer.paths
-
-
-def _overlay_figure(overlays):
-    """Mask only red, silhouette only blue, both white (a Figure)."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(3 * len(overlays), 3))
-    axes = fig.subplots(1, len(overlays), squeeze=False)
-    for ax, o in zip(axes[0], overlays):
-        m, s = o["mask"], o["silhouette"]
-        ax.imshow(np.stack([m, m & s, s], axis=-1).astype(np.float32))
-        ax.set_title(str(o["key"]), fontsize=8)
-        ax.axis("off")
-    fig.tight_layout()
-    return fig
