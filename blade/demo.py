@@ -19,7 +19,7 @@ from bedlamcc.shards import iter_samples, load_topology
 from bedlamcc.stats import dataset_stats
 from bedlamcc.verify import verify_dataset
 from blade.eval_tz import eval_tz
-from blade.report import ReportWriter
+from blade.report import ReportWriter, demote_headings
 from blade.solve_camera import solve_dataset, write_report
 from blade.train_tz import train_tz
 
@@ -58,14 +58,17 @@ def run_demo(out: Path, train_steps: int, camera_samples: int) -> Path:
 
 def write_summary(out: Path, verify_report) -> Path:
     """report.md: links and pictures of every step."""
-    camera_md = (out / "camera" / "camera_report.md").read_text()
-    tz_md = (out / "eval_tz" / "tz_eval.md").read_text()
+    camera_md = demote_headings((out / "camera" / "camera_report.md").read_text(), 2)
+    tz_md = demote_headings((out / "eval_tz" / "tz_eval.md").read_text(), 2)
     text = f"""# bedlamcc + BLADE demo report
 
 Quickstart preset (`configs/quickstart.yaml`), rendered with Blender Cycles on this machine.
 
 ## Dataset
+
+```
 {verify_report.text()}
+```
 
 ![preview](preview.png)
 
@@ -73,12 +76,16 @@ Quickstart preset (`configs/quickstart.yaml`), rendered with Blender Cycles on t
 
 ![distributions](stats/distributions.png)
 
-## F^Tz (brief CPU training; numbers from so few samples and steps are a smoke test)
+## F^Tz
+
+Brief CPU training: numbers from so few samples and steps are a smoke test.
+
 {tz_md}
 
 ![Tz scatter](eval_tz/tz_scatter.png)
 
 ## Camera solver
+
 {camera_md}
 
 ![overlays](camera/camera_overlays.png)

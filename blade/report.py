@@ -46,6 +46,19 @@ def markdown_table(header: Sequence[str], rows: Iterable[Sequence[Any]], digits:
     return "\n".join(lines) + "\n"
 
 
+def demote_headings(markdown: str, levels: int) -> str:
+    """``markdown`` with every ATX heading ``levels`` deeper (``#`` -> ``###`` for 2), code
+    blocks left alone: for embedding one report as a section of another."""
+    lines, fenced = [], False
+    for line in markdown.splitlines():
+        if line.startswith("```"):
+            fenced = not fenced
+        elif not fenced and line.startswith("#"):
+            line = "#" * levels + line
+        lines.append(line)
+    return "\n".join(lines) + ("\n" if markdown.endswith("\n") else "")
+
+
 def run_dir_of(checkpoint: str | Path) -> Path:
     """The run folder of ``RUN/checkpoints/step_N.pt`` (the file's folder for a loose file)."""
     path = Path(checkpoint).resolve()

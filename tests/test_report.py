@@ -42,3 +42,28 @@ def test_default_report_dir_is_per_checkpoint_in_its_run(tmp_path):
     assert default_report_dir(ckpt, "eval", "test") == (tmp_path / "run" / "eval" / "test-step_00000100").resolve()
     assert default_report_dir(ckpt, "camera", "val", 5).name == "val-step_00000100-first5"
     assert default_report_dir(tmp_path / "loose.pt", "eval", "test").parent == (tmp_path / "eval").resolve()
+
+
+def test_demote_headings_leaves_code_alone():
+    from blade.report import demote_headings
+
+    text = "# Title\n\ntext\n```\n# not a heading\n```\n## Sub\n"
+    assert demote_headings(text, 2) == "### Title\n\ntext\n```\n# not a heading\n```\n#### Sub\n"
+
+
+def test_demo_report_headings_nest(tmp_path):
+    """One H1, and no heading more than one level below the one before it."""
+    import re
+    from types import SimpleNamespace
+
+    from blade.demo import write_summary
+
+    (tmp_path / "camera").mkdir()
+    (tmp_path / "eval_tz").mkdir()
+    (tmp_path / "camera" / "camera_report.md").write_text("# Camera solving (2 samples)\n\n| a |\n")
+    (tmp_path / "eval_tz" / "tz_eval.md").write_text("# F^Tz on split `test`\n\n| b |\n")
+    text = write_summary(tmp_path, SimpleNamespace(text=lambda: "checked 1 shard(s): OK")).read_text()
+    levels = [len(m) for m in re.findall(r"^(#+) ", text, flags=re.M)]
+    assert levels.count(1) == 1 and levels[0] == 1
+    assert all(b - a <= 1 for a, b in zip(levels, levels[1:])), levels
+    assert "### Camera solving" in text and "### F^Tz on split" in text
