@@ -8,7 +8,7 @@ DEMO_OUT    ?= out/demo
 PY          := $(VENV)/bin/python
 STAMP       := $(VENV)/.installed
 
-.PHONY: venv demo test test-all bench clean
+.PHONY: venv demo test test-all bench figures clean
 
 venv: $(STAMP)
 
@@ -32,6 +32,10 @@ test-all: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.run_all
+
+# Every picture in docs/img from the current code (renders its own small data into out/figures).
+figures: $(STAMP)
+	$(PY) tools/make_figures.py --out docs/img --work out/figures
 
 clean:
 	rm -rf out runs .pytest_cache

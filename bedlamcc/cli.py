@@ -49,7 +49,7 @@ def cmd_generate(args) -> int:
 
 def dry_run(cfg, out: Path, workers: int, measure: int) -> int:
     """Print the plan and, unless ``measure`` is 0, an estimate from a short measured render."""
-    from bedlamcc.estimate import estimate_line, measure_rate, plan_text
+    from bedlamcc.estimate import busy_note, estimate_line, measure_rate, plan_text
 
     print(plan_text(cfg, out), flush=True)
     if measure > 0:
@@ -58,6 +58,8 @@ def dry_run(cfg, out: Path, workers: int, measure: int) -> int:
         rate = measure_rate(cfg, measure)
         print(f"  measured render used device {rate.device}")
         print(estimate_line(cfg.num_samples, rate, workers))
+        if busy_note():
+            print(busy_note())
     return 0
 
 

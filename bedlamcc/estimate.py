@@ -117,6 +117,18 @@ def folder_status(cfg: DatasetConfig, out_dir: Path) -> str:
             f"{len(plans) - len(done):,} to render ({todo:,} samples)")
 
 
+def busy_note() -> str | None:
+    """A warning when other work shares this machine's cores (the measured rate is then slower
+    than an idle machine's), else None."""
+    import os
+
+    load, cores = os.getloadavg()[0], os.cpu_count() or 1
+    if load <= cores:
+        return None
+    return (f"note: this machine is busy (load {load:.1f} on {cores} cores), so the measured rate "
+            f"is slower than an idle machine's")
+
+
 def plan_text(cfg: DatasetConfig, out_dir: Path) -> str:
     """What ``bedlamcc generate`` would render, without rendering."""
     plans = plan_shards(cfg.num_samples, cfg.shard_size)
