@@ -17,7 +17,7 @@ __version__ = "0.1.0"
 _PUBLIC = {
     "DatasetConfig": "bedlamcc.config", "load_config": "bedlamcc.config",
     "generate_dataset": "bedlamcc.generate", "GenerateSummary": "bedlamcc.generate",
-    "plan_text": "bedlamcc.estimate", "measure_rate": "bedlamcc.estimate",
+    "plan_text": "bedlamcc.plan", "measure_rate": "bedlamcc.estimate",
     "estimate_line": "bedlamcc.estimate",
     "iter_samples": "bedlamcc.shards", "load_manifest": "bedlamcc.shards",
     "load_topology": "bedlamcc.shards", "shard_paths": "bedlamcc.shards",

@@ -49,7 +49,8 @@ def cmd_generate(args) -> int:
 
 def dry_run(cfg, out: Path, workers: int, measure: int) -> int:
     """Print the plan and, unless ``measure`` is 0, an estimate from a short measured render."""
-    from bedlamcc.estimate import busy_note, estimate_line, measure_rate, plan_text
+    from bedlamcc.estimate import busy_note, estimate_line, measure_rate
+    from bedlamcc.plan import plan_text
 
     print(plan_text(cfg, out), flush=True)
     if measure > 0:

@@ -1,20 +1,20 @@
-"""What a generate run would do and cost: the plan (samples per split, shards, render
-settings, what the output folder already holds) and a time and disk estimate from a measured
-render rate (``bedlamcc generate --dry-run``; large real runs print the estimate line after
-their first shard).
+"""What a generate run will cost: a time and disk estimate from a measured render rate
+(``bedlamcc generate --dry-run`` measures one; large real runs print the estimate line after
+their first shard). What the run would render is ``bedlamcc.plan``.
 
 Rates are per render worker: ``seconds_per_sample`` is wall time of one worker, so a dataset
 costs ``num_samples × seconds_per_sample`` worker-seconds however it is split.
 """
 from __future__ import annotations
 
+import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from bedlamcc.config import DatasetConfig, config_diff, config_record
-from bedlamcc.presets import SPLITS
-from bedlamcc.shards import plan_shards
+from bedlamcc.config import DatasetConfig
+from bedlamcc.executors import run_local
+from bedlamcc.shards import decode_sample, iter_raw_samples, plan_shards
 
 LARGE_RUN = 1000
 """Runs of more samples than this print the estimate line once their first shard is done."""
@@ -43,9 +43,6 @@ def rate_from_records(records: list[dict], out_dir: Path, source: str) -> Render
 def measure_rate(cfg: DatasetConfig, samples: int = 3) -> RenderRate:
     """Render the first ``samples`` samples of ``cfg`` (one per shard, on one worker process)
     into a temp folder and time every one after the first (the first pays Cycles' warm-up)."""
-    from bedlamcc.executors import run_local
-    from bedlamcc.shards import iter_raw_samples, decode_sample
-
     samples = max(2, samples)
     trial = cfg.model_copy(update={"num_samples": samples, "shard_size": 1})
     with tempfile.TemporaryDirectory(prefix="bedlamcc-estimate-") as folder:
@@ -92,58 +89,14 @@ def estimate_line(num_samples: int, rate: RenderRate, workers: int = 1) -> str:
             f"({bytes_text(rate.bytes_per_sample)}/sample); rate {rate.source}")
 
 
-def expected_splits(cfg: DatasetConfig) -> dict[str, float]:
-    """Expected samples per split (each sample draws its split from the fractions)."""
-    return {name: cfg.num_samples * getattr(cfg.splits, name) for name in SPLITS}
-
-
-def folder_status(cfg: DatasetConfig, out_dir: Path) -> str:
-    """What ``out_dir`` already holds for ``cfg``: nothing, complete shards, or a refusal."""
-    from bedlamcc.generate import CONFIG_FILE, any_complete_shard, growth_of, plan_record, read_stored_config
-
-    out_dir = Path(out_dir)
-    plans = plan_shards(cfg.num_samples, cfg.shard_size)
-    if not (out_dir / CONFIG_FILE).is_file():
-        return f"{out_dir}: new folder; all {len(plans):,} shards to render"
-    stored = read_stored_config(out_dir / CONFIG_FILE)
-    differences = config_diff(stored, config_record(cfg))
-    if differences and growth_of(stored, config_record(cfg)) is None and any_complete_shard(out_dir):
-        return (f"{out_dir}: made from another config ({len(differences)} key(s) differ, e.g. "
-                f"{differences[0]}); generate would refuse it")
-    done = [p for p in plans if plan_record(out_dir, p) is not None]
-    todo = sum(p.count for p in plans) - sum(p.count for p in done)
-    grown = " (grown from %d samples)" % stored["num_samples"] if differences else ""
-    return (f"{out_dir}: {len(done):,} of {len(plans):,} shards complete{grown}; "
-            f"{len(plans) - len(done):,} to render ({todo:,} samples)")
-
-
 def busy_note() -> str | None:
     """A warning when other work shares this machine's cores (the measured rate is then slower
     than an idle machine's), else None."""
-    import os
-
     load, cores = os.getloadavg()[0], os.cpu_count() or 1
     if load <= cores:
         return None
     return (f"note: this machine is busy (load {load:.1f} on {cores} cores), so the measured rate "
             f"is slower than an idle machine's")
-
-
-def plan_text(cfg: DatasetConfig, out_dir: Path) -> str:
-    """What ``bedlamcc generate`` would render, without rendering."""
-    plans = plan_shards(cfg.num_samples, cfg.shard_size)
-    splits = ", ".join(f"{name} {n:,.0f}" for name, n in expected_splits(cfg).items())
-    render = cfg.render
-    return "\n".join([
-        f"plan for {cfg.name} (seed {cfg.seed}):",
-        f"  samples: {cfg.num_samples:,} in {len(plans):,} shard(s) of {cfg.shard_size}; "
-        f"expected per split: {splits}",
-        f"  render: {render.resolution[0]}x{render.resolution[1]} px, {render.samples} samples per "
-        f"pixel, denoise {'on' if render.denoise else 'off'}, device {render.device}, "
-        f"threads {render.threads or 'all'} per worker",
-        f"  body: {cfg.body.model}, poses {cfg.body.pose.source}",
-        f"  {folder_status(cfg, out_dir)}",
-    ])
 
 
 def first_shard_announcer(num_samples: int, out_dir: Path, workers: int, say):

@@ -11,7 +11,8 @@ import yaml
 from bedlamcc.cli import build_parser, main as bedlamcc_main
 from bedlamcc.config import DatasetConfig, load_config
 from bedlamcc.errors import ConfigError
-from bedlamcc.estimate import RenderRate, estimate_line, first_shard_announcer, plan_text
+from bedlamcc.estimate import RenderRate, estimate_line, first_shard_announcer
+from bedlamcc.plan import plan_text
 from tests.helpers import requires_bpy
 
 TINY = ["render.resolution=[64, 64]", "render.samples=2", "camera.distance.far=[1.2, 3.0]"]
