@@ -6,6 +6,9 @@ Public API (imported lazily: ``import blade`` loads no torch until a name is use
     camera = blade.fit_camera(inputs["vertices_rel"], faces, inputs["mask"], inputs["tz"])
     camera.f_px, camera.T, camera.iou
 
+    result = blade.Predictor(tz=TZ_CHECKPOINT, pose=POSE_CHECKPOINT).predict("photo.jpg")
+    result.K, result.T, result.vertices_cam, result.to_json()   # a blade.Prediction
+
 ``fit_camera`` is ``blade.camera.solve_camera`` (the package attribute ``solve_camera`` is the
 ``blade.solve_camera`` module, which solves a whole dataset split: ``solve_dataset``).
 Training and evaluation run from the command line or ``blade.train_tz.train_tz`` /
@@ -19,6 +22,8 @@ _PUBLIC = {
     "ShardSource": "blade.data", "TzStream": "blade.data", "make_loader": "blade.data",
     "make_example": "blade.data", "DataConfig": "blade.train_config", "TrainConfig": "blade.train_config",
     "tz_predictor": "blade.predict",
+    "Predictor": "blade.wild.predictor", "Prediction": "blade.wild.predictor",
+    "evaluate": "blade.evaluation.pipeline",
     "load_trained_model": "blade.checkpoint",
     "depth_error": "blade.metrics", "inverse_depth_error": "blade.metrics",
     "focal_error": "blade.metrics", "translation_xy_error": "blade.metrics",

@@ -98,7 +98,7 @@ def test_preview_draws_a_grid(tiny_dataset, tmp_path):
     import numpy as np
     from PIL import Image
 
-    path = write_preview(tiny_dataset, tmp_path / "grid.png", split="test", count=3)
+    path = write_preview(tiny_dataset, tmp_path / "grid.png", split=None, count=3)
     image = np.asarray(Image.open(path).convert("RGB")).astype(int)
     assert image.shape == (440, 440, 3)
     outline = (image[..., 1] > 200) & (image[..., 0] < 60) & (image[..., 2] > 60) & (image[..., 2] < 160)
