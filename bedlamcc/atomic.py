@@ -1,22 +1,83 @@
-"""Atomic file writes: a temporary name beside the target, fsync, then a rename.
+"""Atomic file writes: a temporary name beside the target, fsync, then a rename; and the
+sweeping of temporaries that killed processes left behind.
 
 A crash (or SIGKILL) mid-write never leaves a truncated file under the real name; at worst a
-``.NAME.tmpPID`` file of the dead process remains beside it.
+``.NAME.tmp-HOST-PID`` file of the dead process remains beside it (shards in progress:
+``.NAME.partial-HOST-PID``), which ``sweep_stale`` removes on the next run. The owner tag
+``HOST-PID`` names the machine, so a run never removes the files of a live process on another
+machine writing into the same shared folder.
 """
 from __future__ import annotations
 
 import json
 import os
+import re
+import socket
 from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO, Iterator
+
+HOST = re.sub(r"[^A-Za-z0-9_.-]", "_", socket.gethostname()) or "host"
+_OWNED = re.compile(r"^\..+\.(tmp|partial)-(?P<host>.+)-(?P<pid>[0-9]+)$")
+_LEGACY = re.compile(r"^\..+\.(tmp(?P<pid>[0-9]+)|partial)$")  # names of older versions
+
+
+def owner_tag() -> str:
+    """``HOST-PID`` of this process: what temporary names carry."""
+    return f"{HOST}-{os.getpid()}"
+
+
+def temp_path(path: str | Path, kind: str = "tmp") -> Path:
+    """The hidden temporary name of ``path`` for this process (``kind``: tmp or partial)."""
+    path = Path(path)
+    return path.with_name(f".{path.name}.{kind}-{owner_tag()}")
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists on this machine."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # it exists, owned by someone else
+    return True
+
+
+def owner_is_dead(host: str, pid: int) -> bool:
+    """Whether the process ``pid`` of machine ``host`` is known to be gone (only this machine's
+    processes can be checked; another machine's count as alive)."""
+    return host == HOST and not pid_alive(pid)
+
+
+def is_stale(name: str) -> bool:
+    """Whether a file named ``name`` is a temporary of a dead process (or of an older version:
+    ``.NAME.tmpPID`` of a dead pid, ``.NAME.partial``)."""
+    match = _OWNED.match(name)
+    if match:
+        return owner_is_dead(match["host"], int(match["pid"]))
+    legacy = _LEGACY.match(name)
+    if legacy:
+        return legacy["pid"] is None or not pid_alive(int(legacy["pid"]))
+    return False
+
+
+def sweep_stale(folder: str | Path) -> list[Path]:
+    """Remove the stale temporaries (``is_stale``) directly inside ``folder``; returns them."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    removed = [p for p in folder.iterdir() if p.name.startswith(".") and is_stale(p.name) and p.is_file()]
+    for path in removed:
+        path.unlink(missing_ok=True)
+    return removed
 
 
 @contextmanager
 def atomic_open(path: str | Path) -> Iterator[BinaryIO]:
     """A binary handle whose content replaces ``path`` when the block ends without error."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp = temp_path(path)
     try:
         with open(tmp, "wb") as handle:
             yield handle

@@ -8,7 +8,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from bedlamcc.errors import BedlamError
+from bedlamcc.cli_base import OneLineParser, fraction, non_negative_int, positive_int, run_command
 from bedlamcc.presets import SPLITS, dataset_preset_names
 
 
@@ -27,7 +27,7 @@ def _config_args(parser: argparse.ArgumentParser) -> None:
 
 
 def cmd_generate(args) -> int:
-    from bedlamcc.generate import generate, parse_shard_range, slice_of
+    from bedlamcc.generate import generate, parse_shard_range, parse_slice, slice_of
     from bedlamcc.shards import plan_shards
 
     overrides = list(args.overrides)
@@ -36,7 +36,7 @@ def cmd_generate(args) -> int:
     cfg = load_config(args.config, overrides)
     shard_range = parse_shard_range(args.shard_range)
     if args.slice:
-        index, count = (int(v) for v in args.slice.split("/"))
+        index, count = parse_slice(args.slice)
         shard_range = slice_of(index, count, len(plan_shards(cfg.num_samples, cfg.shard_size)))
     summary = generate(cfg, Path(args.out), workers=args.workers, shard_range=shard_range,
                        show_progress=not args.quiet, executor=args.executor, address=args.address)
@@ -86,14 +86,14 @@ def cmd_scene(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="bedlamcc", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="bedlamcc", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
     gen = sub.add_parser("generate", help="render a dataset into shards (resumable)")
     _config_args(gen)
     gen.add_argument("--out", required=True, help="dataset folder")
-    gen.add_argument("--num-samples", type=int, help="shortcut for --set num_samples=N")
-    gen.add_argument("--workers", type=int, default=1, help="local render processes")
+    gen.add_argument("--num-samples", type=positive_int, help="shortcut for --set num_samples=N")
+    gen.add_argument("--workers", type=positive_int, default=1, help="local render processes")
     gen.add_argument("--shard-range", help="render shards START:STOP only (then `bedlamcc merge`)")
     gen.add_argument("--slice", help="render slice INDEX/COUNT of the shards (e.g. $SLURM_ARRAY_TASK_ID/100)")
     gen.add_argument("--executor", choices=("local", "ray"), default="local")
@@ -103,8 +103,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     ver = sub.add_parser("verify", help="check shards against the manifest and labels")
     ver.add_argument("dataset")
-    ver.add_argument("--mask-every", type=int, default=10, help="check the mask of every N-th sample (0: none)")
-    ver.add_argument("--min-iou", type=float, default=0.95, help="mask vs projected mesh IoU threshold")
+    ver.add_argument("--mask-every", type=non_negative_int, default=10,
+                     help="compare the mask with the projected mesh on every N-th sample (0: none; "
+                          "the cheap mask, box and depth checks run on every sample)")
+    ver.add_argument("--min-iou", type=fraction, default=0.95, help="mask vs projected mesh IoU threshold")
     ver.set_defaults(func=cmd_verify)
 
     sta = sub.add_parser("stats", help="distribution plots and KS agreement with the config")
@@ -116,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     pre.add_argument("dataset")
     pre.add_argument("--out", required=True, help="PNG file")
     pre.add_argument("--split", default=None, choices=SPLITS)
-    pre.add_argument("--n", type=int, default=25, help="number of samples")
+    pre.add_argument("--n", type=positive_int, default=25, help="number of samples")
     pre.set_defaults(func=cmd_preview)
 
     mer = sub.add_parser("merge", help="aggregate sliced runs into one manifest")
@@ -132,12 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except BedlamError as error:
-        print(f"bedlamcc {args.command}: error: {error}", file=sys.stderr)
-        return 2
+    return run_command(build_parser().parse_args(argv), "bedlamcc")
 
 
 if __name__ == "__main__":

@@ -10,6 +10,8 @@ for misspelt keys.
 """
 from __future__ import annotations
 
+import hashlib
+import json
 from pathlib import Path
 from typing import Any, Literal
 
@@ -19,9 +21,11 @@ from bedlamcc.bodies.config import BodyConfig
 from bedlamcc.skeleton import SPINE_CHAIN
 from bedlamcc.config_base import (  # noqa: F401  (re-exported for users of bedlamcc.config)
     ConfigError,
+    NonNegativeRange,
     Strict,
     apply_override,
     find_preset,
+    UnitRange,
     ordered_range,
     read_yaml,
     validate_model,
@@ -29,6 +33,8 @@ from bedlamcc.config_base import (  # noqa: F401  (re-exported for users of bedl
 
 from bedlamcc.presets import CONFIG_DIR  # noqa: E402,F401  (re-exported)
 SPINE_BONES = SPINE_CHAIN  # the bones a camera may aim at
+MAX_SAMPLES = 10**9  # samples per dataset (keys have 9 digits)
+MAX_SHARDS = 10**6  # shards per dataset (the shard plan is held in memory)
 
 
 class DistanceConfig(Strict):
@@ -129,10 +135,10 @@ class SunConfig(Strict):
 
     yaw_deg: tuple[float, float] = (0.0, 360.0)
     pitch_deg: tuple[float, float] = (-80.0, -20.0)
-    strength: tuple[float, float] = (1.0, 5.0)
-    color: tuple[float, float] = (0.8, 1.0)
+    strength: NonNegativeRange = (1.0, 5.0)
+    color: UnitRange = Field((0.8, 1.0), description="per RGB channel, linear, in [0, 1]")
 
-    @field_validator("yaw_deg", "pitch_deg", "strength", "color")
+    @field_validator("yaw_deg", "pitch_deg")
     @classmethod
     def _ranges(cls, value: tuple[float, float]) -> tuple[float, float]:
         return ordered_range(value)
@@ -143,11 +149,11 @@ class LightingConfig(Strict):
 
     hdri_dir: Path | None = Field(None, description="folder of .hdr/.exr; None = the 8 CC0 "
                                   "studio-light HDRIs shipped inside the bpy wheel")
-    hdri_strength: tuple[float, float] = (0.6, 1.4)
+    hdri_strength: NonNegativeRange = (0.6, 1.4)
     hdri_rotation_deg: tuple[float, float] = (0.0, 360.0)
     sun: SunConfig = Field(default_factory=SunConfig)
 
-    @field_validator("hdri_strength", "hdri_rotation_deg")
+    @field_validator("hdri_rotation_deg")
     @classmethod
     def _ranges(cls, value: tuple[float, float]) -> tuple[float, float]:
         return ordered_range(value)
@@ -217,7 +223,7 @@ class DatasetConfig(Strict):
 
     name: str = "bedlamcc"
     seed: int = Field(0, ge=0, le=2**63 - 1)
-    num_samples: int = Field(1000, ge=1)
+    num_samples: int = Field(1000, ge=1, le=MAX_SAMPLES)
     shard_size: int = Field(100, ge=1, le=100_000, description="samples per tar shard")
     splits: SplitConfig = Field(default_factory=SplitConfig)
     camera: CameraConfig = Field(default_factory=CameraConfig)
@@ -225,6 +231,14 @@ class DatasetConfig(Strict):
     appearance: AppearanceConfig = Field(default_factory=AppearanceConfig)
     render: RenderConfig = Field(default_factory=RenderConfig)
     body: BodyConfig = Field(default_factory=BodyConfig)
+
+    @model_validator(mode="after")
+    def _shard_count(self) -> "DatasetConfig":
+        shards = -(-self.num_samples // self.shard_size)
+        if shards > MAX_SHARDS:
+            raise ValueError(f"num_samples / shard_size gives {shards:,} shards; at most "
+                             f"{MAX_SHARDS:,} are allowed: raise shard_size")
+        return self
 
 
 def preset_path(name_or_path: str | Path) -> Path:
@@ -258,3 +272,10 @@ def config_diff(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[
 def config_record(cfg: DatasetConfig) -> dict:
     """The config as stored with the dataset (plain JSON types)."""
     return cfg.model_dump(mode="json")
+
+
+def config_sha256(cfg: DatasetConfig) -> str:
+    """sha256 (hex) of the config record as key-sorted JSON: the identity of what a shard was
+    rendered from (stored in every shard's completion record and in the manifest)."""
+    text = json.dumps(config_record(cfg), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()

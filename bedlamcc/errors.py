@@ -12,6 +12,14 @@ from __future__ import annotations
 class BedlamError(Exception):
     """Base of every user-facing error (message: the file or key, the problem, the fix)."""
 
+    exit_code = 2  # what the command lines exit with
+
+
+class Interrupted(BedlamError):
+    """The user stopped a run (Ctrl-C); the message says what was kept and how to resume."""
+
+    exit_code = 130  # the shell's code for a SIGINT
+
 
 class ConfigError(BedlamError, ValueError):
     """A configuration problem, phrased for the user (key, value, what is allowed)."""

@@ -7,18 +7,26 @@ next run to clear) and the worker's error is raised in the caller. A worker keep
 scene between shards and is replaced after ``render.restart_every`` samples
 (``maxtasksperchild`` locally, ``max_calls`` on Ray). Ray workers must see the output folder
 (a shared file system).
+
+Local workers never see Ctrl-C (SIGINT is blocked while the pool starts them and ignored in
+them): the parent alone gets the KeyboardInterrupt, terminates the pool and reports once. Their
+temporary files live in the run's scratch folder (``bedlamcc.scratch``), removed at the end.
 """
 from __future__ import annotations
 
 import multiprocessing
 import queue
+import signal
 import sys
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 from tqdm import tqdm
 
 from bedlamcc.config import DatasetConfig, config_record
 from bedlamcc.errors import ConfigError
+from bedlamcc.scratch import enter_worker_scratch, run_scratch
 from bedlamcc.shards import ShardPlan
 
 
@@ -38,9 +46,21 @@ def run_shard_task(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None)
 _PROGRESS = None  # this worker's progress queue (set by the pool initializer)
 
 
-def _init_worker(progress_queue) -> None:
+def _init_worker(progress_queue, scratch: str) -> None:
     global _PROGRESS
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    enter_worker_scratch(scratch)
     _PROGRESS = progress_queue
+
+
+@contextmanager
+def _sigint_blocked() -> Iterator[None]:
+    """Block SIGINT in this thread: processes and threads started inside inherit the block."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _run_shard_job(job: tuple[dict, str, ShardPlan]) -> dict:
@@ -54,11 +74,25 @@ def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], worke
     progress_queue = context.Queue()
     tasks_per_child = max(1, cfg.render.restart_every // cfg.shard_size)
     jobs = [(config_record(cfg), str(out_dir), plan) for plan in pending]
+    with run_scratch() as scratch:
+        with _sigint_blocked():
+            pool = context.Pool(workers, initializer=_init_worker, initargs=(progress_queue, str(scratch)),
+                                maxtasksperchild=tasks_per_child)
+        try:
+            records = _collect(pool, jobs, progress_queue, sum(p.count for p in pending), show_progress)
+            pool.close()  # workers exit normally (their atexit clean-up runs)
+        except BaseException:
+            pool.terminate()
+            raise
+        finally:
+            pool.join()
+    return records
+
+
+def _collect(pool, jobs: list, progress_queue, total: int, show_progress: bool) -> list[dict]:
+    """Run ``jobs`` on ``pool`` and return their records, updating a progress bar of ``total``."""
     records: list[dict] = []
-    with context.Pool(workers, initializer=_init_worker, initargs=(progress_queue,),
-                      maxtasksperchild=tasks_per_child) as pool, \
-            tqdm(total=sum(p.count for p in pending), unit="sample", disable=not show_progress,
-                 smoothing=0.1) as bar:
+    with tqdm(total=total, unit="sample", disable=not show_progress, smoothing=0.1) as bar:
         results = pool.imap_unordered(_run_shard_job, jobs)
         while len(records) < len(jobs):
             try:

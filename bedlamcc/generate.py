@@ -9,6 +9,7 @@ complete and by ``bedlamcc merge`` for sliced runs.
 from __future__ import annotations
 
 import io
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,14 +19,20 @@ import yaml
 from tqdm import tqdm
 
 from bedlamcc import __version__
+from bedlamcc.atomic import sweep_stale
 from bedlamcc.bodies import make_body_model
-from bedlamcc.config import ConfigError, DatasetConfig, config_diff, config_record
+from bedlamcc.config import ConfigError, DatasetConfig, config_diff, config_record, config_sha256, read_yaml
+from bedlamcc.errors import Interrupted
 from bedlamcc.executors import run_local, run_ray
+from bedlamcc.folders import ensure_folder
 from bedlamcc.shards import (
+    SHARD_COMPLETE,
+    SHARD_OTHER_CONFIG,
     ShardPlan,
     atomic_write_bytes,
     complete_record,
     plan_shards,
+    shard_state,
     write_manifest,
 )
 from bedlamcc.topology import save_topology
@@ -66,8 +73,8 @@ def prepare_output(cfg: DatasetConfig, out_dir: Path) -> str | None:
     A folder whose stored config differs but that holds no complete shard (a run that failed
     before its first shard, e.g. on a wrong model path) is re-targeted to ``cfg``; the
     returned note says so. Once any shard is complete the refusal stands."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "shards").mkdir(exist_ok=True)
+    ensure_folder(out_dir, "--out")
+    ensure_folder(out_dir / "shards", "--out")
     path = out_dir / CONFIG_FILE
     wanted = config_record(cfg)
     note = None
@@ -88,13 +95,10 @@ def prepare_output(cfg: DatasetConfig, out_dir: Path) -> str | None:
 def read_stored_config(path: Path) -> dict:
     """The config stored in a dataset folder; ConfigError naming the file when unreadable."""
     try:
-        stored = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as error:
-        raise ConfigError(f"{path} is not a valid dataset config ({error.__class__.__name__}); "
-                          f"delete it if no shard in {path.parent} is complete") from None
-    if not isinstance(stored, dict):
-        raise ConfigError(f"{path} is not a dataset config (a YAML mapping)")
-    return stored
+        return read_yaml(path)
+    except ConfigError as error:
+        raise ConfigError(f"{error}; this is the config stored with the dataset: delete it if no "
+                          f"shard in {path.parent} is complete") from None
 
 
 def any_complete_shard(out_dir: Path) -> bool:
@@ -120,47 +124,83 @@ def select_shards(plans: list[ShardPlan], shard_range: tuple[int, int] | None) -
     return plans[start:stop]
 
 
-def remove_partials(out_dir: Path) -> None:
-    """Temporary files left by a killed run."""
-    for path in (out_dir / "shards").glob(".*.partial"):
-        path.unlink()
+def remove_stale_temporaries(out_dir: Path) -> None:
+    """Temporary files that killed runs (processes of this machine that no longer exist) left
+    in the dataset folder: partial shards and interrupted atomic writes."""
+    for folder in (out_dir, out_dir / "shards"):
+        sweep_stale(folder)
 
 
 def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
              shard_range: tuple[int, int] | None = None, show_progress: bool = True,
              executor: str = "local", address: str | None = None) -> GenerateSummary:
     """Render every missing shard of ``cfg`` (or of a slice) into ``out_dir``, on ``workers``
-    local processes or, with ``executor="ray"``, on the Ray cluster at ``address``."""
-    out_dir = Path(out_dir)
+    local processes or, with ``executor="ray"``, on the Ray cluster at ``address``.
+
+    Ctrl-C raises ``Interrupted`` saying how many shards are complete (they are kept) and how to
+    resume."""
+    try:
+        return _generate(cfg, Path(out_dir), workers, shard_range, show_progress, executor, address)
+    except KeyboardInterrupt:
+        raise Interrupted(interrupted_message(cfg, Path(out_dir))) from None
+
+
+def interrupted_message(cfg: DatasetConfig, out_dir: Path) -> str:
+    """What an interrupted run kept, and how to go on."""
+    plans = plan_shards(cfg.num_samples, cfg.shard_size)
+    done = collect_records(out_dir, plans, config_sha256(cfg)) if (out_dir / "shards").is_dir() else []
+    return (f"interrupted: {len(done)} of {len(plans)} shard(s) complete "
+            f"({sum(r['count'] for r in done)} samples), kept in {out_dir / 'shards'}; "
+            f"run the same command again to resume")
+
+
+def _generate(cfg: DatasetConfig, out_dir: Path, workers: int, shard_range: tuple[int, int] | None,
+              show_progress: bool, executor: str, address: str | None) -> GenerateSummary:
     start = time.perf_counter()
     body_model = make_body_model(cfg.body)  # a bad model file fails here, before any write
     note = prepare_output(cfg, out_dir)
-    remove_partials(out_dir)
+    remove_stale_temporaries(out_dir)
     write_topology(body_model, out_dir)
     plans = plan_shards(cfg.num_samples, cfg.shard_size)
     chosen = select_shards(plans, shard_range)
-    pending = [p for p in chosen if complete_record(out_dir / "shards" / f"{p.name}.tar") is None]
-    if not pending:
-        new_records = []
-    elif executor == "ray":
-        new_records = run_ray(cfg, out_dir, pending, address, show_progress)
-    else:
-        new_records = run_local(cfg, out_dir, pending, workers, show_progress)
+    pending, redo_note = pending_shards(out_dir, chosen, config_sha256(cfg))
+    try:
+        if not pending:
+            new_records = []
+        elif executor == "ray":
+            new_records = run_ray(cfg, out_dir, pending, address, show_progress)
+        else:
+            new_records = run_local(cfg, out_dir, pending, workers, show_progress)
+    finally:
+        remove_stale_temporaries(out_dir)  # partial shards of workers stopped by an error or Ctrl-C
     summary = GenerateSummary(out_dir, len(chosen), len(pending), sum(p.count for p in pending),
                               time.perf_counter() - start,
                               sum(r["timing"]["render_s"] for r in new_records),
                               sum(r["timing"]["wall_s"] for r in new_records),
-                              notes=[*body_model.notes, *([note] if note else [])])
-    records = collect_records(out_dir, plans)
+                              notes=[*body_model.notes, *(n for n in (note, redo_note) if n)])
+    records = collect_records(out_dir, plans, config_sha256(cfg))
     if len(records) == len(plans):
-        manifest = write_manifest(out_dir, config_record(cfg), records, __version__)
+        manifest = write_manifest(out_dir, config_record(cfg), records, __version__, config_sha256(cfg))
         summary.splits, summary.manifest = manifest["splits"], out_dir / "manifest.json"
     return summary
 
 
-def collect_records(out_dir: Path, plans: list[ShardPlan]) -> list[dict]:
-    """Completion records of every complete shard of the plan."""
-    records = [complete_record(out_dir / "shards" / f"{p.name}.tar") for p in plans]
+def pending_shards(out_dir: Path, plans: list[ShardPlan], config_hash: str) -> tuple[list[ShardPlan], str | None]:
+    """The shards of ``plans`` not complete for the config ``config_hash``, and a note naming
+    those redone because they were made from another (or an unrecorded) config."""
+    states = [shard_state(out_dir / "shards" / f"{p.name}.tar", config_hash)[0] for p in plans]
+    pending = [p for p, state in zip(plans, states) if state != SHARD_COMPLETE]
+    foreign = [p.name for p, state in zip(plans, states) if state == SHARD_OTHER_CONFIG]
+    if not foreign:
+        return pending, None
+    return pending, (f"{len(foreign)} shard(s) were made from another config (or before configs "
+                     f"were recorded) and are redone: {', '.join(foreign[:5])}"
+                     f"{' ...' if len(foreign) > 5 else ''}")
+
+
+def collect_records(out_dir: Path, plans: list[ShardPlan], config_hash: str) -> list[dict]:
+    """Completion records of every shard of the plan complete for the config ``config_hash``."""
+    records = [complete_record(out_dir / "shards" / f"{p.name}.tar", config_hash) for p in plans]
     return [r for r in records if r is not None]
 
 
@@ -175,9 +215,19 @@ def parse_shard_range(text: str | None) -> tuple[int, int] | None:
     return start, stop
 
 
+def parse_slice(text: str) -> tuple[int, int]:
+    """``INDEX/COUNT`` (e.g. a SLURM array task id over the task count) as two integers."""
+    match = re.fullmatch(r"\s*([0-9]+)\s*/\s*([0-9]+)\s*", text)
+    if match is None:
+        raise ConfigError(f"--slice {text!r} must be INDEX/COUNT, e.g. 3/100")
+    return int(match.group(1)), int(match.group(2))
+
+
 def slice_of(index: int, count: int, num_shards: int) -> tuple[int, int]:
     """Shard range of slice ``index`` of ``count`` near-equal slices (e.g. a SLURM array task)."""
+    if count < 1:
+        raise ConfigError(f"--slice {index}/{count}: COUNT must be at least 1")
     if not (0 <= index < count):
-        raise ConfigError(f"--slice {index}/{count}: index must be in 0..{count - 1}")
+        raise ConfigError(f"--slice {index}/{count}: INDEX must be in 0..{count - 1}")
     bounds = np.linspace(0, num_shards, count + 1).round().astype(int)
     return int(bounds[index]), int(bounds[index + 1])

@@ -9,11 +9,9 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-import yaml
-
 from bedlamcc import __version__
-from bedlamcc.config import ConfigError, DatasetConfig, config_diff
-from bedlamcc.generate import CONFIG_FILE, collect_records
+from bedlamcc.config import ConfigError, DatasetConfig, config_diff, config_sha256, validate_model
+from bedlamcc.generate import CONFIG_FILE, collect_records, read_stored_config
 from bedlamcc.shards import complete_record, plan_shards, write_manifest
 
 
@@ -21,16 +19,16 @@ def _stored_config(folder: Path) -> dict:
     path = folder / CONFIG_FILE
     if not path.is_file():
         raise ConfigError(f"{folder} has no {CONFIG_FILE}: not a bedlamcc output folder")
-    return yaml.safe_load(path.read_text())
+    return read_stored_config(path)
 
 
-def move_part(part: Path, out: Path, config: dict) -> None:
-    """Move the complete shards of ``part`` into ``out`` (same config required)."""
+def move_part(part: Path, out: Path, config: dict, config_hash: str) -> None:
+    """Move the shards of ``part`` complete for ``config`` into ``out`` (same config required)."""
     differences = config_diff(_stored_config(part), config)
     if differences:
         raise ConfigError(f"{part} was made from another config:\n  " + "\n  ".join(differences))
     for tar in sorted((part / "shards").glob("shard-*.tar")):
-        if complete_record(tar) is None:
+        if complete_record(tar, config_hash) is None:
             continue
         for source in (tar, tar.with_suffix(".json")):
             shutil.move(str(source), out / "shards" / source.name)
@@ -42,14 +40,15 @@ def move_part(part: Path, out: Path, config: dict) -> None:
 def merge_datasets(out: Path, parts: list[Path]) -> dict:
     """Complete ``out``'s manifest from its own and the parts' shards."""
     config = _stored_config(out)
+    cfg = validate_model(DatasetConfig, config, source=str(out / CONFIG_FILE))
+    config_hash = config_sha256(cfg)
     for part in parts:
-        move_part(part, out, config)
-    cfg = DatasetConfig.model_validate(config)
+        move_part(part, out, config, config_hash)
     plans = plan_shards(cfg.num_samples, cfg.shard_size)
-    records = collect_records(out, plans)
+    records = collect_records(out, plans, config_hash)
     if len(records) < len(plans):
         done = {r["first_index"] for r in records}
         missing = [p.name for p in plans if p.first not in done]
         raise ConfigError(f"{len(missing)} of {len(plans)} shards are not complete yet: "
                           f"{missing[:10]}{' ...' if len(missing) > 10 else ''}")
-    return write_manifest(out, config, records, __version__)
+    return write_manifest(out, config, records, __version__, config_hash)

@@ -6,11 +6,15 @@ Dataset folder layout::
     DIR/topology.npz              faces (F,3) int32, vertex_part (V,) uint8, joint_names
     DIR/shards/shard-000000.tar   samples [0, shard_size), each as {key}.png, {key}.depth.exr,
                                   {key}.seg.png, {key}.json, {key}.npz
-    DIR/shards/shard-000000.json  completion record: count, sha256, split counts, keys
+    DIR/shards/shard-000000.json  completion record: count, sha256, split counts, keys, and
+                                  config_sha256 (``bedlamcc.config.config_sha256`` of the
+                                  config it was rendered from)
     DIR/manifest.json             aggregation of the records (``write_manifest``)
 
 A shard tar is written under a temporary name and renamed when complete; its record is written
 (atomically) after the rename, so a shard without a matching record is partial and is redone.
+A shard whose record names another config (or none: records written before config hashes
+were stored) is not complete for this config either: ``generate`` redoes it and says so.
 Tar members carry fixed metadata (mtime 0, uid 0, mode 644): the same samples give the same
 bytes. Readers accept only members named ``{key}.{ext}`` with no folder part.
 """
@@ -30,12 +34,17 @@ import numpy as np
 import OpenEXR
 from PIL import Image
 
-from bedlamcc.atomic import atomic_write_bytes, atomic_write_json  # noqa: F401  (re-exported)
+from bedlamcc.atomic import atomic_write_bytes, atomic_write_json, temp_path  # noqa: F401  (re-exported)
 from bedlamcc.labels import LabelError, SampleLabels
+from bedlamcc.manifest import (  # noqa: F401  (re-exported)
+    MANIFEST_VERSION,
+    load_manifest,
+    load_topology,
+    write_manifest,
+)
 
 SAMPLE_EXTENSIONS = ("png", "depth.exr", "seg.png", "json", "npz")
 MEMBER_NAME = re.compile(r"^([0-9A-Za-z_-]+)\.([a-z.]+)$")
-MANIFEST_VERSION = 1
 
 
 from bedlamcc.errors import ShardError  # noqa: F401  (re-exported)
@@ -116,9 +125,10 @@ class ShardWriter:
     """Writes one shard atomically: samples go to a temporary tar, ``close`` renames it and
     writes the completion record. An exception inside ``with`` leaves no shard behind."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, config_sha256: str | None = None):
         self.path = Path(path)
-        self.partial = self.path.with_name(f".{self.path.name}.partial")
+        self.config_sha256 = config_sha256  # None: unknown (hand-made test shards)
+        self.partial = temp_path(self.path, "partial")
         self.keys: list[str] = []
         self.splits: dict[str, int] = {}
         self._tar = tarfile.open(self.partial, "w", format=tarfile.USTAR_FORMAT)
@@ -139,7 +149,7 @@ class ShardWriter:
         os.replace(self.partial, self.path)
         record = {"path": f"{self.path.parent.name}/{self.path.name}", "first_index": first_index, "count": len(self.keys),
                   "sha256": file_sha256(self.path), "splits": dict(sorted(self.splits.items())),
-                  "keys": self.keys}
+                  "keys": self.keys, "config_sha256": self.config_sha256}
         atomic_write_json(self.path.with_suffix(".json"), record)
         return record
 
@@ -148,18 +158,32 @@ class ShardWriter:
         self.partial.unlink(missing_ok=True)
 
 
-def complete_record(tar_path: Path) -> dict | None:
-    """The completion record of a shard if the tar exists and matches it, else None."""
+SHARD_COMPLETE, SHARD_OTHER_CONFIG, SHARD_MISSING = "complete", "other config", "missing"
+
+
+def shard_state(tar_path: Path, config_sha256: str | None = None) -> tuple[str, dict | None]:
+    """(state, record) of a shard: ``complete`` when the tar matches its completion record (and
+    the record's ``config_sha256`` equals ``config_sha256``, unless that is None),
+    ``other config`` when the tar and record match but were made from another (or an unknown)
+    config, else ``missing`` (no tar, no record, an unreadable record or another sha256)."""
     record_path = Path(tar_path).with_suffix(".json")
     if not (Path(tar_path).is_file() and record_path.is_file()):
-        return None
+        return SHARD_MISSING, None
     try:
         record = json.loads(record_path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError):
-        return None
-    if record.get("sha256") != file_sha256(tar_path):
-        return None
-    return record
+        return SHARD_MISSING, None
+    if not isinstance(record, dict) or record.get("sha256") != file_sha256(tar_path):
+        return SHARD_MISSING, None
+    if config_sha256 is not None and record.get("config_sha256") != config_sha256:
+        return SHARD_OTHER_CONFIG, record
+    return SHARD_COMPLETE, record
+
+
+def complete_record(tar_path: Path, config_sha256: str | None = None) -> dict | None:
+    """The completion record of a shard complete for ``config_sha256`` (any config if None)."""
+    state, record = shard_state(tar_path, config_sha256)
+    return record if state == SHARD_COMPLETE else None
 
 
 def iter_tar_members(path: Path) -> Iterator[tuple[str, str, bytes]]:
@@ -183,18 +207,11 @@ def iter_raw_samples(path: Path) -> Iterator[dict]:
             yield current
             current = None
         current = current or {"__key__": key}
+        if ext in current:
+            raise ShardError(f"{path}: member {key}.{ext} appears twice in a row")
         current[ext] = data
     if current is not None:
         yield current
-
-
-def load_manifest(dataset_dir: Path) -> dict:
-    """The dataset's manifest.json (see ``write_manifest``)."""
-    path = Path(dataset_dir) / "manifest.json"
-    if not path.is_file():
-        raise ShardError(f"{path} not found: is {dataset_dir} a bedlamcc dataset "
-                         f"(run `bedlamcc generate` or `bedlamcc merge` to finish it)?")
-    return json.loads(path.read_text())
 
 
 def shard_paths(dataset_dir: Path, split: str | None = None) -> list[Path]:
@@ -211,15 +228,6 @@ def iter_samples(dataset_dir: Path, split: str | None = None) -> Iterator[dict]:
             sample = decode_sample(raw)
             if split is None or sample["labels"].split == split:
                 yield sample
-
-
-def load_topology(dataset_dir: Path) -> dict[str, np.ndarray]:
-    """faces (F,3) int32, vertex_part (V,) uint8, joint_names (22,) of the dataset's body model."""
-    path = Path(dataset_dir) / "topology.npz"
-    if not path.is_file():
-        raise ShardError(f"{path} not found: is {dataset_dir} a bedlamcc dataset folder?")
-    with np.load(path, allow_pickle=False) as npz:
-        return {name: npz[name] for name in npz.files}
 
 
 @dataclass
@@ -240,26 +248,3 @@ def plan_shards(num_samples: int, shard_size: int) -> list[ShardPlan]:
     return [ShardPlan(i, first, min(shard_size, num_samples - first))
             for i, first in enumerate(range(0, num_samples, shard_size))]
 
-
-def write_manifest(dataset_dir: Path, config: dict, records: list[dict], code_version: str) -> dict:
-    """Aggregate shard records into manifest.json (atomically) and return it."""
-    records = sorted(records, key=lambda r: r["first_index"])
-    splits: dict[str, int] = {}
-    for record in records:
-        for split, n in record["splits"].items():
-            splits[split] = splits.get(split, 0) + n
-    manifest = {
-        "manifest_version": MANIFEST_VERSION,
-        "name": config.get("name"),
-        "seed": config.get("seed"),
-        "code_version": code_version,
-        "schema_version": SampleLabels.__dataclass_fields__["schema_version"].default,
-        "num_samples": sum(r["count"] for r in records),
-        "splits": dict(sorted(splits.items())),
-        "shards": [{k: r[k] for k in ("path", "first_index", "count", "sha256", "splits")}
-                   for r in records],
-        "topology": "topology.npz",
-        "config": config,
-    }
-    atomic_write_json(Path(dataset_dir) / "manifest.json", manifest)
-    return manifest

@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy import stats as sps  # noqa: E402
 
-from bedlamcc.config import DatasetConfig  # noqa: E402
+from bedlamcc.config import DatasetConfig, validate_model  # noqa: E402
 from bedlamcc.sampling import sample_distance, sample_focal_mm  # noqa: E402
 from bedlamcc.shards import iter_raw_samples, load_manifest  # noqa: E402
 from bedlamcc.presets import SPLITS  # noqa: E402
@@ -201,7 +201,7 @@ def _tz_cdf(rows: list[dict], cfg: DatasetConfig, out_dir: Path) -> None:
 def dataset_stats(dataset_dir: Path, out_dir: Path) -> StatsResult:
     """Compute, plot and write the statistics of a dataset."""
     manifest = load_manifest(dataset_dir)
-    cfg = DatasetConfig.model_validate(manifest["config"])
+    cfg = validate_model(DatasetConfig, manifest["config"], source=f"{dataset_dir}/manifest.json config")
     rows = read_label_table(dataset_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     tests = distribution_tests(cfg, rows)

@@ -1,11 +1,14 @@
 """``bedlamcc verify DIR``: is the dataset what its manifest says, sample by sample?
 
 Checks, per shard listed in the manifest: the file exists, its sha256 and sample count match,
-every sample has all five files, decodes, validates against the label schema, has the key of
-its index range and the split the manifest counts, and carries joint flags that agree with its
-arrays and rendered passes; and on every ``mask_every``-th sample, the
-rendered person mask agrees with the label mesh projected with the stored K, R, t
-(IoU >= ``min_iou``). Every problem is reported with its shard and sample.
+it was made from the manifest's config; every sample has exactly its five files (no more),
+decodes, validates against the label schema, has the key of its index range (a repeated key
+is named) and the split the manifest counts, carries joint flags that agree with its arrays
+and rendered passes, and passes the cheap pixel checks (``pixel_problems``: a person mask
+exactly where the labels have a box, the box is the mask's, depth > 0 exactly on the mask);
+and on every ``mask_every``-th sample, the rendered person mask agrees with the label mesh
+projected with the stored K, R, t (IoU >= ``min_iou``). Every problem is reported with its
+shard and sample.
 """
 from __future__ import annotations
 
@@ -15,8 +18,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from bedlamcc.annotate import mask_bbox
+from bedlamcc.errors import BedlamError
 from bedlamcc.raster import rasterize_mask
 from bedlamcc.shards import (
+    SAMPLE_EXTENSIONS,
     ShardError,
     decode_sample,
     file_sha256,
@@ -77,19 +83,43 @@ def flag_problems(sample: dict) -> list[str]:
             if not np.array_equal(getattr(labels, name), expected[flag])]
 
 
-def check_sample(raw: dict, shard: dict, position: int, report: VerifyReport, faces,
+def pixel_problems(sample: dict) -> list[str]:
+    """Cheap checks run on every sample: the labels' bbox [x0, y0, x1, y1] (px, exclusive end)
+    is the box of the person mask (seg > 0), None exactly when the mask is empty; the depth
+    (m) is finite, > 0 on the mask and 0 off it."""
+    mask, depth, box = sample["seg"] > 0, sample["depth"], sample["labels"].bbox
+    problems = []
+    mask_box = mask_bbox(mask)
+    if (list(box) if box is not None else None) != mask_box:
+        problems.append(f"bbox {box} is not the person mask's box {mask_box}"
+                        + (" (the mask is empty)" if mask_box is None else ""))
+    if not np.isfinite(depth).all():
+        problems.append(f"depth has {int((~np.isfinite(depth)).sum())} non-finite pixel(s)")
+    positive = depth > 0
+    if not np.array_equal(positive, mask):
+        problems.append(f"depth > 0 on {int((positive & ~mask).sum())} pixel(s) off the mask and "
+                        f"not > 0 on {int((mask & ~positive).sum())} of the mask's {int(mask.sum())}")
+    return problems
+
+
+def member_problems(raw: dict) -> list[str]:
+    """Files of the sample beyond its five (``{key}.txt``, ...)."""
+    extra = sorted(set(raw) - {"__key__", *SAMPLE_EXTENSIONS})
+    key = raw.get("__key__")
+    return [f"unexpected file(s) {[f'{key}.{ext}' for ext in extra]}"] if extra else []
+
+
+def check_sample(raw: dict, shard: dict, report: VerifyReport, faces,
                  check_mask: bool, min_iou: float) -> str | None:
-    """Check one raw sample; returns its split (None if it could not be decoded)."""
+    """Check one raw sample's content; returns its split (None if it could not be decoded)."""
     where = f"{shard['path']} sample {raw.get('__key__')}"
-    expected_key = sample_key(shard["first_index"] + position)
-    if raw.get("__key__") != expected_key:
-        report.problems.append(f"{where}: expected key {expected_key} at position {position}")
+    report.problems += [f"{where}: {problem}" for problem in member_problems(raw)]
     try:
         sample = decode_sample(raw)
     except ShardError as error:
         report.problems.append(f"{shard['path']}: {error}")
         return None
-    for problem in flag_problems(sample):
+    for problem in flag_problems(sample) + pixel_problems(sample):
         report.problems.append(f"{where}: {problem}")
     if check_mask and sample["labels"].bbox is not None:
         iou = mask_iou_fraction(sample["seg"] > 0, projected_mask(sample["labels"], faces))
@@ -100,20 +130,38 @@ def check_sample(raw: dict, shard: dict, position: int, report: VerifyReport, fa
     return sample["labels"].split
 
 
+def key_problem(key: str | None, shard: dict, position: int, first_position: dict[str, int],
+                report: VerifyReport) -> None:
+    """Report a key repeated in the shard (naming where it first was) or out of its place."""
+    expected = sample_key(shard["first_index"] + position)
+    where = f"{shard['path']} sample {key}"
+    if key in first_position:
+        report.problems.append(f"{where}: duplicate key {key} at position {position} (first at "
+                               f"position {first_position[key]}; expected {expected} here)")
+    elif key != expected:
+        report.problems.append(f"{where}: expected key {expected} at position {position}")
+    first_position.setdefault(key, position)
+
+
 def check_shard(dataset_dir: Path, shard: dict, report: VerifyReport, faces, mask_every: int,
-                min_iou: float) -> None:
+                min_iou: float, config_hash: str | None) -> None:
     path = Path(dataset_dir) / shard["path"]
     if not path.is_file():
         report.problems.append(f"{shard['path']}: missing")
         return
     if file_sha256(path) != shard["sha256"]:
         report.problems.append(f"{shard['path']}: sha256 does not match the manifest")
+    if shard.get("config_sha256") != config_hash:
+        report.problems.append(f"{shard['path']}: made from config {shard.get('config_sha256')}, "
+                               f"the manifest's is {config_hash}")
     splits: dict[str, int] = {}
+    first_position: dict[str, int] = {}
     count = 0
     try:
         for position, raw in enumerate(iter_raw_samples(path)):
+            key_problem(raw.get("__key__"), shard, position, first_position, report)
             check_mask = mask_every > 0 and (shard["first_index"] + position) % mask_every == 0
-            split = check_sample(raw, shard, position, report, faces, check_mask, min_iou)
+            split = check_sample(raw, shard, report, faces, check_mask, min_iou)
             if split is not None:
                 splits[split] = splits.get(split, 0) + 1
             count += 1
@@ -134,11 +182,11 @@ def verify_dataset(dataset_dir: Path, mask_every: int = 10, min_iou: float = 0.9
     try:
         manifest = load_manifest(dataset_dir)
         faces = load_topology(dataset_dir)["faces"] if mask_every > 0 else None
-    except (ShardError, OSError, ValueError, KeyError) as error:
+    except BedlamError as error:
         report.problems.append(str(error))
         return report
     for shard in tqdm(manifest["shards"], unit="shard", disable=not show_progress):
-        check_shard(Path(dataset_dir), shard, report, faces, mask_every, min_iou)
+        check_shard(Path(dataset_dir), shard, report, faces, mask_every, min_iou, manifest.get("config_sha256"))
     total = sum(s["count"] for s in manifest["shards"])
     if total != manifest["num_samples"]:
         report.problems.append(f"manifest: shards hold {total} samples, num_samples says {manifest['num_samples']}")

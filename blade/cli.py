@@ -9,10 +9,12 @@ reported as one clear line with exit code 2 instead of a traceback.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
-from bedlamcc.errors import BedlamError, ConfigError  # light: no torch
+from bedlamcc.cli_base import OneLineParser, positive_int, run_command  # light: no torch
+from bedlamcc.errors import ConfigError, DatasetError
 from bedlamcc.presets import SPLITS
 
 
@@ -37,14 +39,6 @@ def _version() -> str:
         return version("bedlamcc")
     except PackageNotFoundError:
         return "unknown (not installed)"
-
-
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
 
 
 def _hidden_alias(parser: argparse.ArgumentParser, *flags: str, dest: str, **kwargs) -> None:
@@ -143,8 +137,8 @@ def tz_source_of(text: str):
             sigma = float(text.split(":", 1)[1])
         except ValueError:
             sigma = -1.0
-        if not sigma >= 0:
-            raise ConfigError(f"--tz {text!r}: SIGMA must be a number >= 0, e.g. noisy:0.1")
+        if not (math.isfinite(sigma) and sigma >= 0):
+            raise ConfigError(f"--tz {text!r}: SIGMA must be a finite number >= 0, e.g. noisy:0.1")
         return text
     if not (Path(text).exists() or text.endswith(".pt")):
         raise ConfigError(f"--tz {text!r} is neither gt, noisy:SIGMA nor a checkpoint file")
@@ -176,10 +170,15 @@ def run_solve_camera(args: argparse.Namespace) -> int:
     tz_source = tz_source_of(args.tz)
     out = _camera_out(args)
     topology = load_topology(data)
-    count = load_manifest(data).get("splits", {}).get(args.split, 0)
+    splits = load_manifest(data)["splits"]
+    count = splits.get(args.split, 0)
+    if count == 0:
+        raise DatasetError(f"{data}: the {args.split!r} split has no samples to solve (splits: {splits})")
     samples = tqdm(itertools.islice(iter_samples(data, args.split), args.limit), desc=f"solve-camera {args.split}",
                    total=min(count, args.limit or count), unit="sample", dynamic_ncols=True)
     results = solve_dataset(samples, topology["faces"], topology["vertex_part"], tz_source=tz_source)
+    if not results.rows:
+        raise DatasetError(f"{data}: no {args.split!r} sample could be read")
     paths = write_report(results, out)
     print((out / "camera_report.md").read_text())
     print("wrote " + ", ".join(str(p) for p in paths))
@@ -196,7 +195,7 @@ COMMANDS = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="blade", description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
+    parser = OneLineParser(prog="blade", description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, help_text, add_args, run in COMMANDS:
@@ -207,12 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except BedlamError as error:
-        print(f"blade {args.command}: error: {error}", file=sys.stderr)
-        return 2
+    return run_command(build_parser().parse_args(argv), "blade")
 
 
 if __name__ == "__main__":

@@ -13,6 +13,8 @@ import math
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
+from bedlamcc.folders import ensure_folder
+
 ZERO = 1e-9  # |x| below this prints as 0
 MISSING = "–"
 
@@ -63,8 +65,7 @@ class ReportWriter:
     """Writes the files of one report folder (created on construction); ``paths`` lists them."""
 
     def __init__(self, out_dir: str | Path):
-        self.out = Path(out_dir)
-        self.out.mkdir(parents=True, exist_ok=True)
+        self.out = ensure_folder(out_dir, "report folder")
         self.paths: list[Path] = []
 
     def _path(self, name: str) -> Path:

@@ -14,6 +14,7 @@ from typing import Any, Literal, TypeVar
 from pydantic import Field
 
 from bedlamcc.config_base import Strict, apply_override, find_preset, read_yaml, validate_model
+from bedlamcc.presets import SPLITS
 from blade.presets import TRAIN_CONFIG_DIR
 
 # Keys that may change when a run resumes (they do not change what the next step computes).
@@ -26,7 +27,7 @@ class LoopDataConfig(Strict):
     batch_size: int = Field(16, gt=0)
     num_workers: int = Field(4, ge=0)
     shuffle_buffer: int = Field(256, ge=1, description="samples; 1 = no shuffling")
-    train_split: str = "train"
+    train_split: Literal[SPLITS] = "train"
 
 
 class LoopOptimConfig(Strict):

@@ -29,6 +29,9 @@ from torch import nn
 from tqdm import tqdm
 
 from bedlamcc.config import ConfigError, config_diff
+from bedlamcc.errors import DatasetError
+from bedlamcc.folders import ensure_folder
+from bedlamcc.presets import SPLITS
 from blade.checkpoint import (FORMAT_VERSION, checkpoint_path, latest_checkpoint, load_checkpoint,
                               prune_checkpoints, rng_state, save_checkpoint, set_rng_state)
 from blade.data import SampleSource, make_loader
@@ -215,15 +218,22 @@ def _autocast(cfg: RunConfig, job: Distributed):
     return nullcontext()
 
 
+def source_splits(source: SampleSource) -> dict[str, int]:
+    """Samples per split of ``source`` (for messages)."""
+    return {split: source.count(split) for split in SPLITS}
+
+
 def train(task: Task, cfg: RunConfig, source: SampleSource, out_dir: str | Path) -> TrainSummary:
     """Train (or resume) ``task`` with ``cfg`` on ``source`` into ``out_dir``; prints a summary.
 
     ``cfg`` comes from ``task.load_config``; ``source`` is a ``blade.data.SampleSource``
     (``ShardSource(DATA)``, or in-memory samples in tests and benchmarks)."""
     started = time.perf_counter()
+    if source.count(cfg.data.train_split) == 0:
+        raise DatasetError(f"the {cfg.data.train_split!r} split has no samples to train on "
+                           f"(data.train_split; the data has {source_splits(source)})")
+    run_dir = ensure_folder(out_dir, "--out")
     job = init_distributed(cfg.device)
-    run_dir = Path(out_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
     resume_from = latest_checkpoint(run_dir)
     torch.manual_seed(cfg.seed + job.rank)
     model = task.build_model(cfg, load_weights=resume_from is None)

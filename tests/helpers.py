@@ -55,3 +55,25 @@ TINY_RENDER = ["num_samples=6", "shard_size=3", "render.resolution=[96, 96]", "r
 # which spawned render workers inherit. Look it up instead.
 requires_bpy = pytest.mark.skipif(importlib.util.find_spec("bpy") is None,
                                   reason="bpy (Blender as a module) is not installed")
+
+
+def write_fake_dataset(folder, splits=("train", "train", "test"), shards=2, per_shard=3):
+    """A dataset folder of fake samples (no Blender): shards, manifest.json, topology.npz.
+
+    Sample i has split ``splits[i % len(splits)]``; returns the folder."""
+    from pathlib import Path
+
+    from bedlamcc.shards import ShardWriter, write_manifest
+
+    folder = Path(folder)
+    (folder / "shards").mkdir(parents=True)
+    records = []
+    for shard in range(shards):
+        writer = ShardWriter(folder / "shards" / f"shard-{shard:06d}.tar")
+        for index in range(shard * per_shard, (shard + 1) * per_shard):
+            split = splits[index % len(splits)]
+            writer.write(sample_key(index), fake_sample_files(index, split), split)
+        records.append(writer.close(shard * per_shard))
+    write_manifest(folder, {"name": "fake"}, records, "test")
+    np.savez(folder / "topology.npz", faces=np.zeros((1, 3), np.int32), vertex_part=np.zeros(50, np.uint8))
+    return folder

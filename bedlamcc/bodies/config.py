@@ -6,20 +6,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import AfterValidator, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
-from bedlamcc.config_base import Strict, ordered_range
+from bedlamcc.config_base import Strict, UnitRange  # noqa: F401  (UnitRange re-exported)
 
 
 class _Section(Strict):
     """A strict body-config section (unknown keys are errors)."""
-
-
-UnitRange = Annotated[
-    tuple[Annotated[float, Field(ge=0.0, le=1.0)], Annotated[float, Field(ge=0.0, le=1.0)]],
-    AfterValidator(ordered_range),
-]
-"""[low, high] within [0, 1], sampled uniformly."""
 
 
 class AnnyConfig(_Section):

@@ -6,8 +6,6 @@ process after ``render.restart_every`` samples so memory cannot creep.
 from __future__ import annotations
 
 import contextlib
-import hashlib
-import json
 import os
 import time
 from pathlib import Path
@@ -18,7 +16,8 @@ from bedlamcc.annotate import make_labels
 from bedlamcc.assets import list_hdris, list_textures
 from bedlamcc.bodies import PART_NAMES, make_body_model
 from bedlamcc.bodies.mesh import camera_clearance
-from bedlamcc.config import ConfigError, DatasetConfig
+from bedlamcc.config import ConfigError, DatasetConfig, config_sha256
+from bedlamcc.errors import BedlamError
 from bedlamcc.render.worker import BlenderRenderer
 from bedlamcc.shards import ShardPlan, ShardWriter, encode_sample
 from bedlamcc.spec import make_spec, place_camera
@@ -40,17 +39,11 @@ def quiet_stdout():
             os.close(saved)
 
 
-def config_key(cfg: DatasetConfig) -> str:
-    """sha256 of the config's JSON form: what a worker's cached state was built from."""
-    text = json.dumps(cfg.model_dump(mode="json"), sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
 def process_state(cfg: DatasetConfig) -> dict:
     """Body model, HDRIs and renderer of this process for ``cfg``, built on first use and
     rebuilt whenever a task of another config reaches the same process (Ray reuses workers
     across tasks and runs), so a sample is never rendered under another config's scene."""
-    key = config_key(cfg)
+    key = config_sha256(cfg)
     if _STATE.get("key") == key:
         return _STATE
     if "renderer" in _STATE:
@@ -97,12 +90,14 @@ def render_shard(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None) -
     cfg = DatasetConfig.model_validate(cfg_data)
     state = process_state(cfg)
     start = time.perf_counter()
-    writer = ShardWriter(Path(out_dir) / "shards" / f"{plan.name}.tar")
+    writer = ShardWriter(Path(out_dir) / "shards" / f"{plan.name}.tar", config_sha256=state["key"])
     render_seconds = 0.0
     try:
         for index in range(plan.first, plan.first + plan.count):
             try:
                 key, files, split, seconds = render_sample(cfg, index, state)
+            except BedlamError as error:  # the user's to fix: the same class, one line
+                raise type(error)(f"{plan.name}, sample {index}: {error}") from None
             except Exception as error:
                 raise RuntimeError(f"{plan.name}, sample {index}: {error}") from error
             writer.write(key, files, split)

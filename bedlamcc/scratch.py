@@ -1,0 +1,59 @@
+"""Scratch folders of a generate run's render workers, removed however the run ends.
+
+Blender makes a ``blender_*`` folder in TMPDIR per process and the renderer its
+``bedlamcc-render-*`` folder; a worker killed by the pool (``terminate``, Ctrl-C, an error)
+never removes them. So the run makes one folder, ``TMPDIR/bedlamcc-run-HOST-PID``; each worker
+points TMPDIR (and TMP, TEMP, ``tempfile.tempdir``) at its own ``worker-PID`` inside it before
+importing bpy; the run removes the whole folder when it ends, and a run started later removes
+those of runs whose process no longer exists (SIGKILL, power loss).
+"""
+from __future__ import annotations
+
+import atexit
+import os
+import re
+import shutil
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+from bedlamcc.atomic import owner_is_dead, owner_tag
+
+PREFIX = "bedlamcc-run-"
+_RUN = re.compile(rf"^{PREFIX}(?P<host>.+)-(?P<pid>[0-9]+)$")
+TEMP_VARIABLES = ("TMPDIR", "TMP", "TEMP")
+
+
+def sweep_dead_runs(base: Path | None = None) -> list[Path]:
+    """Remove the scratch folders in ``base`` (default: the temp folder) of dead runs."""
+    base = Path(base or tempfile.gettempdir())
+    stale = [p for p in base.glob(f"{PREFIX}*")
+             if (m := _RUN.match(p.name)) and owner_is_dead(m["host"], int(m["pid"]))]
+    for path in stale:
+        shutil.rmtree(path, ignore_errors=True)
+    return stale
+
+
+@contextmanager
+def run_scratch() -> Iterator[Path]:
+    """This run's scratch folder (created; removed with everything in it on exit)."""
+    sweep_dead_runs()
+    root = Path(tempfile.gettempdir()) / f"{PREFIX}{owner_tag()}"
+    root.mkdir(exist_ok=True)
+    try:
+        yield root
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
+
+
+def enter_worker_scratch(root: str | Path) -> Path:
+    """In a worker, before bpy is imported: make ``root/worker-PID`` this process's temp folder
+    (removed again when the process exits normally; the run removes ``root`` in any case)."""
+    folder = Path(root) / f"worker-{os.getpid()}"
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in TEMP_VARIABLES:
+        os.environ[name] = str(folder)
+    tempfile.tempdir = str(folder)
+    atexit.register(shutil.rmtree, folder, True)
+    return folder
