@@ -3,13 +3,16 @@ from __future__ import annotations
 
 import importlib
 
-BENCHMARKS = ("bench_cli", "bench_bodies", "bench_camera", "bench_tz", "bench_render")
+BENCHMARKS = (("bench_cli", []), ("bench_bodies", []), ("bench_camera", []), ("bench_tz", []),
+              ("bench_render", []), ("bench_soak", ["--quick"]))
+"""(module, its arguments): the soak runs its quick mode here; the full one is
+``python -m benchmarks.bench_soak`` (1,000 samples, ~10 min on 2 cores)."""
 
 
 def main() -> None:
-    for name in BENCHMARKS:
-        print(f"\n=== benchmarks.{name}", flush=True)
-        importlib.import_module(f"benchmarks.{name}").main([])
+    for name, args in BENCHMARKS:
+        print(f"\n=== benchmarks.{name} {' '.join(args)}", flush=True)
+        importlib.import_module(f"benchmarks.{name}").main(args)
 
 
 if __name__ == "__main__":

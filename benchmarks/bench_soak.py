@@ -1,0 +1,151 @@
+"""Soak: one long ``bedlamcc generate`` (quickstart, 2 workers) while each render worker's
+resident memory (RSS) is sampled; goal: no worker grows more than 10 % after its warm-up.
+
+    python -m benchmarks.bench_soak [--samples 1000] [--workers 2] [--restart-every N] [--quick]
+
+A worker lives for ``render.restart_every`` samples (the pool then replaces it, see
+``bedlamcc.executors``), so growth is measured per worker lifetime: RSS at the end of its warm-up
+(the first ``--warmup-s`` seconds: bpy import, body model, scene, first renders; the median of
+the next 10 % of its life) against its last 10 %. The run's envelope (the largest worker RSS in
+the first fifth of the run after the first warm-up, and in the last fifth) shows whether restarts keep memory flat overall.
+``--restart-every`` larger than the run shows the growth restarts would hide. RSS comes from
+psutil when it is installed, else from ``/proc/PID/status``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+GOAL = 0.10  # largest allowed growth after warm-up (fraction)
+
+
+def rss_mib(pid: int) -> float | None:
+    """Resident memory of ``pid`` in MiB (None once it has exited)."""
+    try:
+        import psutil
+
+        return psutil.Process(pid).memory_info().rss / 2**20
+    except ImportError:
+        pass
+    except Exception:  # noqa: BLE001  (psutil.NoSuchProcess and kin: the worker is gone)
+        return None
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        return None
+    return None
+
+
+def worker_pids(parent: int) -> list[int]:
+    """Render workers of ``generate`` process ``parent``: its children running ``spawn_main``."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            cmdline = (entry / "cmdline").read_bytes()
+        except OSError:
+            continue
+        ppid = int(stat.rsplit(")", 1)[1].split()[1])
+        if ppid == parent and b"spawn_main" in cmdline:
+            found.append(int(entry.name))
+    return found
+
+
+@dataclass
+class Worker:
+    """RSS samples (seconds since the run started, MiB) of one worker process."""
+
+    pid: int
+    times: list[float] = field(default_factory=list)
+    rss: list[float] = field(default_factory=list)
+
+    def growth(self, warmup_s: float) -> dict | None:
+        """RSS after warm-up vs at the end of life; None if it lived too briefly to tell."""
+        start = self.times[0]
+        after = [r for t, r in zip(self.times, self.rss) if t - start >= warmup_s]
+        if len(after) < 10:
+            return None
+        tenth = max(1, len(after) // 10)
+        warm, end = statistics.median(after[:tenth]), statistics.median(after[-tenth:])
+        return {"pid": self.pid, "lifetime_s": self.times[-1] - start, "warm_mib": warm,
+                "end_mib": end, "peak_mib": max(self.rss), "growth": end / warm - 1.0}
+
+
+def soak(samples: int, workers: int, restart_every: int | None, interval_s: float, out: Path) -> tuple[dict, float]:
+    """Run generate into ``out`` and sample its workers; returns ({pid: Worker}, wall seconds)."""
+    command = [sys.executable, "-m", "bedlamcc.cli", "generate", "--config", "quickstart", "--out", str(out),
+               "--num-samples", str(samples), "--workers", str(workers), "--quiet"]
+    if restart_every:
+        command += ["--set", f"render.restart_every={restart_every}"]
+    start = time.monotonic()
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    seen: dict[int, Worker] = {}
+    while process.poll() is None:
+        now = time.monotonic() - start
+        for pid in worker_pids(process.pid):
+            value = rss_mib(pid)
+            if value is not None:
+                worker = seen.setdefault(pid, Worker(pid))
+                worker.times.append(now)
+                worker.rss.append(value)
+        time.sleep(interval_s)
+    if process.returncode != 0:
+        raise SystemExit(f"generate failed ({process.returncode}): {process.stderr.read()[-2000:]}")
+    return seen, time.monotonic() - start
+
+
+def envelope(workers: dict, wall_s: float, warmup_s: float) -> tuple[float, float]:
+    """Largest worker RSS (MiB) in the first fifth of the run after the first warm-up, and in
+    the last fifth of the run."""
+    start = min(w.times[0] for w in workers.values()) + warmup_s
+    fifth = (wall_s - start) / 5
+    first = [r for w in workers.values() for t, r in zip(w.times, w.rss) if start <= t <= start + fifth]
+    last = [r for w in workers.values() for t, r in zip(w.times, w.rss) if t >= wall_s - fifth]
+    return (max(first) if first else float("nan")), (max(last) if last else float("nan"))
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=1000)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--restart-every", type=int, default=None,
+                        help="render.restart_every (default: the config's, 200)")
+    parser.add_argument("--warmup-s", type=float, default=40.0)
+    parser.add_argument("--interval-s", type=float, default=1.0)
+    parser.add_argument("--json", type=Path, default=None, help="write the RSS series here")
+    parser.add_argument("--quick", action="store_true", help="64 samples, 15 s warm-up (make bench)")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.samples, args.warmup_s, args.interval_s = 64, 15.0, 0.5
+    with tempfile.TemporaryDirectory() as tmp:
+        workers, wall_s = soak(args.samples, args.workers, args.restart_every, args.interval_s, Path(tmp) / "d")
+    rows = [g for w in workers.values() if (g := w.growth(args.warmup_s)) is not None]
+    print(f"soak: {args.samples} quickstart samples, {args.workers} workers, restart_every "
+          f"{args.restart_every or 'default (200)'}, {wall_s:.0f} s ({args.samples / wall_s:.2f} samples/s), "
+          f"{len(workers)} worker processes over the run")
+    for row in rows:
+        print(f"  worker {row['pid']}: {row['lifetime_s']:.0f} s, RSS {row['warm_mib']:.0f} MiB after warm-up "
+              f"-> {row['end_mib']:.0f} MiB at the end ({100 * row['growth']:+.1f} %), peak {row['peak_mib']:.0f} MiB")
+    worst = max((row["growth"] for row in rows), default=float("nan"))
+    first, last = envelope(workers, wall_s, args.warmup_s)
+    print(f"  largest growth within a worker's life: {100 * worst:+.1f} % (goal <= {100 * GOAL:.0f} %: "
+          f"{'met' if worst <= GOAL else 'NOT met'}); largest worker RSS, first fifth after warm-up vs last fifth: "
+          f"{first:.0f} -> {last:.0f} MiB ({100 * (last / first - 1):+.1f} %)")
+    if args.json:
+        args.json.write_text(json.dumps({str(p): {"t": w.times, "rss_mib": w.rss} for p, w in workers.items()}))
+
+
+if __name__ == "__main__":
+    main()
