@@ -10,6 +10,8 @@ for misspelt keys.
 """
 from __future__ import annotations
 
+import hashlib
+import json
 from pathlib import Path
 from typing import Any, Literal
 
@@ -19,9 +21,11 @@ from bedlamcc.bodies.config import BodyConfig
 from bedlamcc.skeleton import SPINE_CHAIN
 from bedlamcc.config_base import (  # noqa: F401  (re-exported for users of bedlamcc.config)
     ConfigError,
+    NonNegativeRange,
     Strict,
     apply_override,
     find_preset,
+    UnitRange,
     ordered_range,
     read_yaml,
     validate_model,
@@ -29,6 +33,8 @@ from bedlamcc.config_base import (  # noqa: F401  (re-exported for users of bedl
 
 from bedlamcc.presets import CONFIG_DIR  # noqa: E402,F401  (re-exported)
 SPINE_BONES = SPINE_CHAIN  # the bones a camera may aim at
+MAX_SAMPLES = 10**9  # samples per dataset (keys have 9 digits)
+MAX_SHARDS = 10**6  # shards per dataset (the shard plan is held in memory)
 
 
 class DistanceConfig(Strict):
@@ -141,11 +147,11 @@ class SunConfig(Strict):
                                          "uniform, degrees")
     pitch_deg: tuple[float, float] = Field((-80.0, -20.0), description="sun elevation of its "
                                            "travel direction, uniform, degrees (negative = down)")
-    strength: tuple[float, float] = Field((1.0, 5.0), description="sun irradiance, uniform, W/m²")
-    color: tuple[float, float] = Field((0.8, 1.0), description="each RGB channel of the sun "
-                                       "colour, uniform in [low, high] (0-1)")
+    strength: NonNegativeRange = Field((1.0, 5.0), description="sun irradiance, uniform, W/m²")
+    color: UnitRange = Field((0.8, 1.0), description="each RGB channel of the sun colour, "
+                             "linear, uniform in [low, high] within [0, 1]")
 
-    @field_validator("yaw_deg", "pitch_deg", "strength", "color")
+    @field_validator("yaw_deg", "pitch_deg")
     @classmethod
     def _ranges(cls, value: tuple[float, float]) -> tuple[float, float]:
         return ordered_range(value)
@@ -156,13 +162,13 @@ class LightingConfig(Strict):
 
     hdri_dir: Path | None = Field(None, description="folder of .hdr/.exr; None = the 8 CC0 "
                                   "studio-light HDRIs shipped inside the bpy wheel")
-    hdri_strength: tuple[float, float] = Field((0.6, 1.4), description="sky brightness "
-                                               "factor, uniform in [low, high]")
+    hdri_strength: NonNegativeRange = Field((0.6, 1.4), description="sky brightness "
+                                            "factor, uniform in [low, high]")
     hdri_rotation_deg: tuple[float, float] = Field((0.0, 360.0), description="sky rotation "
                                                    "about +Z, uniform, degrees")
     sun: SunConfig = Field(default_factory=SunConfig)
 
-    @field_validator("hdri_strength", "hdri_rotation_deg")
+    @field_validator("hdri_rotation_deg")
     @classmethod
     def _ranges(cls, value: tuple[float, float]) -> tuple[float, float]:
         return ordered_range(value)
@@ -236,8 +242,8 @@ class DatasetConfig(Strict):
     name: str = Field("bedlamcc", description="dataset name, stored in the manifest")
     seed: int = Field(0, ge=0, le=2**63 - 1, description="dataset seed; every draw is seeded "
                       "by (seed, sample index)")
-    num_samples: int = Field(1000, ge=1, description="samples in the dataset (may grow on "
-                             "resume, never shrink)")
+    num_samples: int = Field(1000, ge=1, le=MAX_SAMPLES, description="samples in the dataset "
+                             "(may grow on resume, never shrink)")
     shard_size: int = Field(100, ge=1, le=100_000, description="samples per tar shard")
     splits: SplitConfig = Field(default_factory=SplitConfig)
     camera: CameraConfig = Field(default_factory=CameraConfig)
@@ -245,6 +251,14 @@ class DatasetConfig(Strict):
     appearance: AppearanceConfig = Field(default_factory=AppearanceConfig)
     render: RenderConfig = Field(default_factory=RenderConfig)
     body: BodyConfig = Field(default_factory=BodyConfig)
+
+    @model_validator(mode="after")
+    def _shard_count(self) -> "DatasetConfig":
+        shards = -(-self.num_samples // self.shard_size)
+        if shards > MAX_SHARDS:
+            raise ValueError(f"num_samples / shard_size gives {shards:,} shards; at most "
+                             f"{MAX_SHARDS:,} are allowed: raise shard_size")
+        return self
 
 
 def preset_path(name_or_path: str | Path) -> Path:
@@ -278,3 +292,14 @@ def config_diff(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[
 def config_record(cfg: DatasetConfig) -> dict:
     """The config as stored with the dataset (plain JSON types)."""
     return cfg.model_dump(mode="json")
+
+
+def config_sha256(cfg: DatasetConfig) -> str:
+    """sha256 (hex) of the config record as key-sorted JSON, ``num_samples`` left out: the
+    identity of what a shard was rendered from (stored in every shard's completion record and
+    in the manifest). Samples are seeded by index, so a shard does not depend on how many
+    samples the dataset has; a grown dataset keeps its complete shards (the plan's sample
+    range of each shard is checked on its own)."""
+    record = {k: v for k, v in config_record(cfg).items() if k != "num_samples"}
+    text = json.dumps(record, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()

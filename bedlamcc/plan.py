@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from bedlamcc.config import DatasetConfig, config_diff, config_record
+from bedlamcc.config import DatasetConfig, config_diff, config_record, config_sha256
 from bedlamcc.generate import CONFIG_FILE, any_complete_shard, growth_of, plan_record, read_stored_config
 from bedlamcc.presets import SPLITS
 from bedlamcc.shards import plan_shards
@@ -27,7 +27,7 @@ def folder_status(cfg: DatasetConfig, out_dir: Path) -> str:
     if differences and growth_of(stored, config_record(cfg)) is None and any_complete_shard(out_dir):
         return (f"{out_dir}: made from another config ({len(differences)} key(s) differ, e.g. "
                 f"{differences[0]}); generate would refuse it")
-    done = [p for p in plans if plan_record(out_dir, p) is not None]
+    done = [p for p in plans if plan_record(out_dir, p, config_sha256(cfg)) is not None]
     todo = sum(p.count for p in plans) - sum(p.count for p in done)
     grown = " (grown from %d samples)" % stored["num_samples"] if differences else ""
     return (f"{out_dir}: {len(done):,} of {len(plans):,} shards complete{grown}; "

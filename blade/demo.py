@@ -1,10 +1,13 @@
 """``make demo``: the main job on the embedded quickstart preset, end to end.
 
-generate a small dataset -> verify -> stats -> preview -> train F^Tz briefly -> evaluate it ->
-solve cameras on the test split -> ``report.md`` with pictures. Every step resumes: re-running
-after an interruption skips what is complete (shards, checkpoints).
+generate a small dataset -> verify -> stats -> preview -> train F^Tz and F^pose briefly (to
+show training) -> evaluate F^Tz -> solve cameras on the test split -> the whole pipeline
+(``blade evaluate``) with the shipped default models (``blade/models/default``; the briefly
+trained ones where none are shipped) -> ``report.md`` with pictures and the evaluation's
+``index.html``. Every step resumes: re-running after an interruption skips what is complete
+(shards, checkpoints, scored images).
 
-    python -m blade.demo --out out/demo [--train-steps 300]
+    python -m blade.demo --out out/demo [--train-steps 300] [--pose-steps 60]
 """
 from __future__ import annotations
 
@@ -21,6 +24,9 @@ from bedlamcc.verify import verify_dataset
 from blade.eval_tz import eval_tz
 from blade.report import ReportWriter, demote_headings
 from blade.solve_camera import solve_dataset, write_report
+from blade.checkpoint import latest_checkpoint
+from blade.evaluation.pipeline import evaluate
+from blade.train_pose import train_pose
 from blade.train_tz import train_tz
 
 
@@ -28,7 +34,8 @@ def step(title: str) -> None:
     print(f"\n== {title}", flush=True)
 
 
-def run_demo(out: Path, train_steps: int, camera_samples: int) -> Path:
+def run_demo(out: Path, train_steps: int, camera_samples: int, pose_steps: int = 60,
+             eval_samples: int = 8) -> Path:
     data = out / "data"
     step("generate the quickstart dataset (Blender Cycles)")
     print(generate(load_config("quickstart"), data).text())
@@ -51,15 +58,35 @@ def run_demo(out: Path, train_steps: int, camera_samples: int) -> Path:
     results = solve_dataset(itertools.islice(iter_samples(data, "test"), camera_samples),
                             topology["faces"], topology["vertex_part"], tz_source="gt")
     write_report(results, out / "camera")
-    path = write_summary(out, report)
+    step(f"train F^pose ({pose_steps} steps of the base stage, CPU preset)")
+    train_pose("pose-cpu", data, out / "pose_run",
+               overrides=[f"steps={pose_steps}", f"checkpoint_every={pose_steps}",
+                          f"optim.warmup_steps={max(1, pose_steps // 10)}"])
+    pose_checkpoint = latest_checkpoint(out / "pose_run")
+    models = demo_models(checkpoint, pose_checkpoint)
+    step(f"the whole pipeline on {eval_samples} test images ({models['which']} models)")
+    evaluate(data, out / "evaluate", split="test", tz=str(models["tz"]), pose=str(models["pose"]),
+             limit=eval_samples)
+    path = write_summary(out, report, models["which"])
     print(f"\nreport: {path}")
     return path
 
 
-def write_summary(out: Path, verify_report) -> Path:
+def demo_models(tz_checkpoint: Path, pose_checkpoint: Path) -> dict:
+    """The shipped default checkpoints when the package has them, else the demo's own."""
+    from blade.models.default import DEFAULT_DIR
+
+    shipped = {name: DEFAULT_DIR / f"{name}.pt" for name in ("tz", "pose")}
+    if all(path.is_file() for path in shipped.values()):
+        return {**shipped, "which": "the shipped default"}
+    return {"tz": tz_checkpoint, "pose": pose_checkpoint, "which": "the briefly trained demo"}
+
+
+def write_summary(out: Path, verify_report, which_models: str = "") -> Path:
     """report.md: links and pictures of every step."""
     camera_md = demote_headings((out / "camera" / "camera_report.md").read_text(), 2)
     tz_md = demote_headings((out / "eval_tz" / "tz_eval.md").read_text(), 2)
+    evaluate_md = demote_headings((out / "evaluate" / "table.md").read_text(), 2)
     text = f"""# bedlamcc + BLADE demo report
 
 Quickstart preset (`configs/quickstart.yaml`), rendered with Blender Cycles on this machine.
@@ -89,6 +116,15 @@ Brief CPU training: numbers from so few samples and steps are a smoke test.
 {camera_md}
 
 ![overlays](camera/camera_overlays.png)
+
+## The whole pipeline (`blade evaluate`)
+
+F^Tz, F^pose and the camera solver on the test images, with {which_models} models; the full
+page with every plot: [evaluate/index.html](evaluate/index.html).
+
+{evaluate_md}
+
+![evaluation overlays](evaluate/overlays.png)
 """
     return ReportWriter(out).markdown("report.md", text)
 
@@ -98,8 +134,10 @@ def main(argv=None) -> None:
     parser.add_argument("--out", default="out/demo")
     parser.add_argument("--train-steps", type=int, default=300)
     parser.add_argument("--camera-samples", type=int, default=8)
+    parser.add_argument("--pose-steps", type=int, default=60)
+    parser.add_argument("--eval-samples", type=int, default=8)
     args = parser.parse_args(argv)
-    run_demo(Path(args.out), args.train_steps, args.camera_samples)
+    run_demo(Path(args.out), args.train_steps, args.camera_samples, args.pose_steps, args.eval_samples)
 
 
 if __name__ == "__main__":

@@ -41,3 +41,20 @@ def tiny_dataset(tmp_path_factory):
     summary = generate(load_config("quickstart", TINY_RENDER), out, workers=1, show_progress=False)
     assert summary.manifest is not None
     return out
+
+
+@pytest.fixture(scope="session")
+def tiny_models(tiny_dataset, tmp_path_factory):
+    """F^Tz, a base F^pose and a control F^pose (tiny presets), each trained two steps on
+    ``tiny_dataset``: paths of their checkpoints under "tz", "base", "pose"."""
+    from blade.cli import main as blade_main
+
+    root = tmp_path_factory.mktemp("models")
+    common = ["--data", str(tiny_dataset), "--set", "steps=2", "--set", "checkpoint_every=2"]
+    assert blade_main(["train-tz", "--config", "tz-tiny", "--out", str(root / "tz"), *common]) == 0
+    assert blade_main(["train-pose", "--config", "pose-tiny", "--out", str(root / "base"), *common]) == 0
+    base = root / "base" / "checkpoints" / "step_00000002.pt"
+    assert blade_main(["train-pose", "--config", "pose-tiny", "--out", str(root / "control"), *common,
+                       "--set", "stage=control", "--set", f"base_checkpoint={base}"]) == 0
+    step = "checkpoints/step_00000002.pt"
+    return {"tz": root / "tz" / step, "base": base, "pose": root / "control" / step}

@@ -17,20 +17,6 @@ pytestmark = [pytest.mark.render, requires_bpy]
 
 
 @pytest.fixture(scope="module")
-def tiny_models(tiny_dataset, tmp_path_factory):
-    """F^Tz, a base F^pose and a control F^pose, each trained a couple of steps."""
-    root = tmp_path_factory.mktemp("models")
-    common = ["--data", str(tiny_dataset), "--set", "steps=2", "--set", "checkpoint_every=2"]
-    assert blade_main(["train-tz", "--config", "tz-tiny", "--out", str(root / "tz"), *common]) == 0
-    assert blade_main(["train-pose", "--config", "pose-tiny", "--out", str(root / "base"), *common]) == 0
-    base = root / "base" / "checkpoints" / "step_00000002.pt"
-    assert blade_main(["train-pose", "--config", "pose-tiny", "--out", str(root / "control"), *common,
-                       "--set", "stage=control", "--set", f"base_checkpoint={base}"]) == 0
-    step = "checkpoints/step_00000002.pt"
-    return {"tz": root / "tz" / step, "base": base, "pose": root / "control" / step}
-
-
-@pytest.fixture(scope="module")
 def report(tiny_dataset, tiny_models, tmp_path_factory):
     out = tmp_path_factory.mktemp("evaluation") / "report"
     assert blade_main(["evaluate", "--data", str(tiny_dataset), "--split", "test", "--tz",

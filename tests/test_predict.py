@@ -1,0 +1,94 @@
+"""``blade predict`` on a real photograph (scikit-image's astronaut) and on bad input, with tiny
+trained networks: the plumbing, the person mask, the files, results in original pixels."""
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from blade.cli import main as blade_main
+from tests.helpers import requires_bpy
+
+pytestmark = [pytest.mark.render, requires_bpy]
+skimage_data = pytest.importorskip("skimage.data")
+pytest.importorskip("mediapipe")
+
+
+@pytest.fixture(scope="module")
+def photos(tmp_path_factory):
+    """The astronaut as a JPEG with an EXIF rotation, a large PNG copy, and a non-image."""
+    folder = tmp_path_factory.mktemp("photos")
+    astronaut = Image.fromarray(skimage_data.astronaut())
+    exif = Image.Exif()
+    exif[0x0112] = 6  # displayed rotated by 90 degrees clockwise
+    astronaut.rotate(90, expand=True).save(folder / "astronaut_rotated.jpg", exif=exif, quality=95)
+    astronaut.resize((1200, 1200)).save(folder / "astronaut_large.png")
+    (folder / "notes.png").write_text("not an image")
+    return folder
+
+
+def run_predict(capsys, *argv):
+    code = blade_main(["predict", *map(str, argv)])
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    return code, captured
+
+
+def test_the_astronaut_gets_a_mask_a_camera_and_every_file(capsys, photos, tiny_models, tmp_path):
+    out = tmp_path / "out"
+    code, captured = run_predict(capsys, photos / "astronaut_large.png", "--tz", tiny_models["tz"],
+                                 "--pose", tiny_models["pose"], "--out", out)
+    assert code == 0, captured.err
+    result = json.loads((out / "astronaut_large.json").read_text())
+    assert result["image_size"] == [1200, 1200]
+    K, T = np.array(result["K"]), np.array(result["T"])
+    assert K[0, 2] == pytest.approx(599.5, abs=1.5) and K[0, 0] > 0 and T[2] > 0
+    joints = np.array(result["joints_cam"])
+    uv = joints @ K.T
+    np.testing.assert_allclose(uv[:, :2] / uv[:, 2:], result["joints_2d"], atol=1e-6)
+    assert result["mask_iou_percent"] > 20  # the solver places even an untrained mesh on the mask
+    for name in ("astronaut_large.ply", "astronaut_large_overlay.png", "contact_sheet.png", "summary.json"):
+        assert (out / name).stat().st_size > 100, name
+
+
+def test_exif_orientation_is_applied(capsys, photos, tiny_models, tmp_path):
+    out = tmp_path / "out"
+    code, _ = run_predict(capsys, photos / "astronaut_rotated.jpg", "--tz", tiny_models["tz"],
+                          "--pose", tiny_models["pose"], "--out", out)
+    assert code == 0
+    overlay = Image.open(out / "astronaut_rotated_overlay.png")
+    assert overlay.size[0] == pytest.approx(overlay.size[1], rel=0.1)  # upright: square as shot
+    assert json.loads((out / "astronaut_rotated.json").read_text())["image_size"] == [512, 512]
+
+
+def test_a_bad_file_is_one_line_and_the_others_are_still_done(capsys, photos, tiny_models, tmp_path):
+    out = tmp_path / "out"
+    code, captured = run_predict(capsys, photos, "--tz", tiny_models["tz"], "--pose",
+                                 tiny_models["pose"], "--out", out)
+    assert code == 1
+    errors = [line for line in captured.err.splitlines() if "notes.png" in line]
+    assert len(errors) == 1 and "not a readable image" in errors[0]
+    summary = json.loads((out / "summary.json").read_text())
+    assert sorted(summary["done"]) == ["astronaut_large", "astronaut_rotated"]
+
+
+def test_user_masks_replace_mediapipe_and_must_match_the_size(capsys, photos, tiny_models, tmp_path):
+    masks = tmp_path / "masks"
+    masks.mkdir()
+    blank = np.zeros((1200, 1200), np.uint8)
+    blank[300:1100, 400:800] = 255
+    Image.fromarray(blank).save(masks / "astronaut_large.png")
+    Image.fromarray(np.full((10, 10), 255, np.uint8)).save(masks / "astronaut_rotated.png")
+    code, captured = run_predict(capsys, photos / "astronaut_large.png", photos / "astronaut_rotated.jpg",
+                                 "--tz", tiny_models["tz"], "--pose", tiny_models["pose"],
+                                 "--mask", masks, "--out", tmp_path / "out")
+    assert code == 1
+    assert "mask is 10x10 px but its photo is 512x512 px" in captured.err
+    assert (tmp_path / "out" / "astronaut_large.json").is_file()
+
+
+def test_an_image_without_a_person_is_named(capsys, tiny_models, tmp_path):
+    Image.fromarray(np.full((256, 256, 3), 128, np.uint8)).save(tmp_path / "grey.png")
+    code, captured = run_predict(capsys, tmp_path / "grey.png", "--tz", tiny_models["tz"],
+                                 "--pose", tiny_models["pose"], "--out", tmp_path / "out")
+    assert code == 1 and "grey.png: no person found" in captured.err
