@@ -8,7 +8,7 @@ DEMO_OUT    ?= out/demo
 PY          := $(VENV)/bin/python
 STAMP       := $(VENV)/.installed
 
-.PHONY: venv demo test test-all bench figures clean
+.PHONY: venv demo test test-fast test-all bench figures clean
 
 venv: $(STAMP)
 
@@ -26,6 +26,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# No Blender renders, no slow checks: the quick loop while editing.
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not render and not slow"
 
 test-all: $(STAMP)
 	$(PY) -m pytest -q -m ""

@@ -80,7 +80,8 @@ def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], worke
             pool = context.Pool(workers, initializer=_init_worker, initargs=(progress_queue, str(scratch)),
                                 maxtasksperchild=tasks_per_child)
         try:
-            records = _collect(pool, jobs, progress_queue, sum(p.count for p in pending), show_progress)
+            records = _collect(pool, jobs, progress_queue, sum(p.count for p in pending), show_progress,
+                               on_record)
             pool.close()  # workers exit normally (their atexit clean-up runs)
         except BaseException:
             pool.terminate()
@@ -90,8 +91,10 @@ def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], worke
     return records
 
 
-def _collect(pool, jobs: list, progress_queue, total: int, show_progress: bool) -> list[dict]:
-    """Run ``jobs`` on ``pool`` and return their records, updating a progress bar of ``total``."""
+def _collect(pool, jobs: list, progress_queue, total: int, show_progress: bool,
+             on_record=None) -> list[dict]:
+    """Run ``jobs`` on ``pool`` and return their records, updating a progress bar of ``total``;
+    ``on_record(record)`` as each completes."""
     records: list[dict] = []
     with tqdm(total=total, unit="sample", disable=not show_progress, smoothing=0.1) as bar:
         results = pool.imap_unordered(_run_shard_job, jobs)

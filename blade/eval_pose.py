@@ -27,7 +27,7 @@ from blade.data import SampleSource, ShardSource, make_loader
 from blade.eval_tz import band_masks
 from blade.metrics import mpjpe, pa_mpjpe, pve
 from blade.pose_config import PoseLossConfig, PoseTrainConfig
-from blade.report import ReportWriter, default_report_dir, markdown_table
+from blade.report import ReportWriter, default_report_dir, model_vs_constant_table
 from blade.tasks.pose import PoseTask
 from blade.train_pose import dataset_body_model
 
@@ -110,18 +110,7 @@ def markdown(report: dict) -> str:
     title = (f"# F^pose ({report['stage']}, Tz: {report['tz_source']}) on split `{report['split']}` "
              f"({report['num_samples']} samples)\n\nErrors in mm; constant = the mean training "
              f"body (shape and per-joint rotations).\n\n")
-    header = ["band (m)", "n"] + [f"{m} {s} ({who})" for m in METRICS for s in ("mean", "median")
-                                  for who in ("model", "const")]
-    rows = []
-    for band, row in report["model"].items():
-        cells = [band, row["n"]]
-        for metric in METRICS:
-            for stat in ("mean", "median"):
-                for who in ("model", "constant"):
-                    value = report[who][band][metric]
-                    cells.append(None if value is None else value[stat])
-        rows.append(cells)
-    return title + markdown_table(header, rows)
+    return title + model_vs_constant_table(report, METRICS)
 
 
 def eval_pose(checkpoint: str | Path, data_dir: str | Path | None, split: str = "test",

@@ -23,7 +23,7 @@ from blade.checkpoint import load_trained_model
 from blade.data import SampleSource, ShardSource, TzStream, make_loader, split_tz_values
 from blade.devices import pick_device
 from blade.metrics import depth_error, inverse_depth_error
-from blade.report import ReportWriter, default_report_dir, fmt, markdown_table
+from blade.report import ReportWriter, default_report_dir, fmt, markdown_table, model_vs_constant_table
 from blade.tasks.tz import TZ
 
 # metres; the last includes its top. 0.1-0.3: Tz below the 0.3 m sphere radius, where a close
@@ -85,18 +85,7 @@ def markdown(report: dict) -> str:
     """The report's tables as Markdown (errors: E_Tz in m, E_1/Tz in 1/m)."""
     title = (f"# F^Tz on split `{report['split']}` ({report['num_samples']} samples)\n\n"
              f"Constant baseline: Tz = {fmt(report['constant_tz'])} m (from the train split).\n\n")
-    header = ["band (m)", "n"] + [f"{m} {s} ({who})" for m in METRICS for s in ("mean", "median")
-                                  for who in ("model", "const")]
-    rows = []
-    for band, row in report["model"].items():
-        cells = [band, row["n"]]
-        for metric in METRICS:
-            for stat in ("mean", "median"):
-                for who in ("model", "constant"):
-                    value = report[who][band][metric]
-                    cells.append(None if value is None else value[stat])
-        rows.append(cells)
-    return title + markdown_table(header, rows)
+    return title + model_vs_constant_table(report, METRICS)
 
 
 def scatter_plot(tz: np.ndarray, tz_gt: np.ndarray, constant: float):

@@ -125,3 +125,20 @@ def _nan_to_none(data: Any) -> Any:
     if isinstance(data, (list, tuple)):
         return [_nan_to_none(v) for v in data]
     return data
+
+
+def model_vs_constant_table(report: dict, metrics) -> str:
+    """The per-band table of an eval report holding ``report["model"][band][metric]`` and
+    ``report["constant"][band][metric]`` (each ``{"mean", "median"}`` or None)."""
+    header = ["band (m)", "n"] + [f"{m} {s} ({who})" for m in metrics for s in ("mean", "median")
+                                  for who in ("model", "const")]
+    rows = []
+    for band, row in report["model"].items():
+        cells = [band, row["n"]]
+        for metric in metrics:
+            for stat in ("mean", "median"):
+                for who in ("model", "constant"):
+                    value = report[who][band][metric]
+                    cells.append(None if value is None else value[stat])
+        rows.append(cells)
+    return markdown_table(header, rows)

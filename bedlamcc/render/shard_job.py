@@ -5,8 +5,6 @@ process after ``render.restart_every`` samples so memory cannot creep.
 """
 from __future__ import annotations
 
-import contextlib
-import os
 import time
 from pathlib import Path
 
@@ -18,6 +16,7 @@ from bedlamcc.bodies import PART_NAMES, make_body_model
 from bedlamcc.bodies.mesh import camera_clearance
 from bedlamcc.config import ConfigError, DatasetConfig, config_sha256
 from bedlamcc.errors import BedlamError
+from bedlamcc.quiet import silenced
 from bedlamcc.render.worker import BlenderRenderer
 from bedlamcc.shards import ShardPlan, ShardWriter, encode_sample
 from bedlamcc.spec import make_spec, place_camera
@@ -26,17 +25,9 @@ _STATE: dict = {}
 """This process's body model, assets and renderer, for the config whose key is ``_STATE["key"]``."""
 
 
-@contextlib.contextmanager
 def quiet_stdout():
     """Silence Blender's per-render console lines (written by C code to fd 1)."""
-    saved = os.dup(1)
-    with open(os.devnull, "wb") as devnull:
-        os.dup2(devnull.fileno(), 1)
-        try:
-            yield
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
+    return silenced(1)
 
 
 def process_state(cfg: DatasetConfig) -> dict:

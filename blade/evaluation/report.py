@@ -266,11 +266,18 @@ def _markdown_to_html(text: str) -> str:
         flush()
         if line.startswith("#"):
             level = len(line) - len(line.lstrip("#"))
-            out.append(f"<h{level}>{html.escape(line[level:].strip())}</h{level}>")
+            out.append(f"<h{level}>{_inline_code(html.escape(line[level:].strip()))}</h{level}>")
         elif line.strip():
-            out.append(f"<p>{html.escape(line)}</p>")
+            out.append(f"<p>{_inline_code(html.escape(line))}</p>")
     flush()
     return "\n".join(out)
+
+
+def _inline_code(text: str) -> str:
+    """`code` spans as <code> (the text is already HTML-escaped)."""
+    import re
+
+    return re.sub(r"`([^`]+)`", r"<code>\1</code>", text)
 
 
 def write_report(out: Path, rows: list[dict], run: dict, networks, source, split, topology) -> ReportWriter:

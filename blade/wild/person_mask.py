@@ -7,13 +7,12 @@ confident pixels. Its 33 landmarks come back too (pixels, with visibility), for 
 """
 from __future__ import annotations
 
-import contextlib
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from bedlamcc.errors import ConfigError
+from bedlamcc.quiet import silenced
 
 THRESHOLD = 0.5
 """Segmentation confidence above which a pixel belongs to the person."""
@@ -27,17 +26,9 @@ class PersonMask:
     landmarks: np.ndarray | None = None
 
 
-@contextlib.contextmanager
 def _quiet_stderr():
     """MediaPipe's C++ logging writes to fd 2 on every call: keep the console to our own lines."""
-    saved = os.dup(2)
-    with open(os.devnull, "wb") as devnull:
-        os.dup2(devnull.fileno(), 2)
-        try:
-            yield
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
+    return silenced(2)
 
 
 class MediaPipeSegmenter:
