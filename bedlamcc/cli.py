@@ -5,6 +5,7 @@ Every command reports bad input as one clear line (exit code 2) instead of a tra
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -26,10 +27,16 @@ def _config_args(parser: argparse.ArgumentParser) -> None:
                         help="override a config key, e.g. camera.distance.near_fraction=0.9")
 
 
+def _terminate_as_interrupt(signum, frame):
+    """SIGTERM handler: stop like Ctrl-C (workers stopped, temporaries removed, one line)."""
+    raise KeyboardInterrupt
+
+
 def cmd_generate(args) -> int:
     from bedlamcc.generate import generate, parse_shard_range, parse_slice, slice_of
     from bedlamcc.shards import plan_shards
 
+    signal.signal(signal.SIGTERM, _terminate_as_interrupt)  # e.g. a SLURM job's end: as Ctrl-C
     overrides = list(args.overrides)
     if args.num_samples is not None:
         overrides.append(f"num_samples={args.num_samples}")
