@@ -1,7 +1,8 @@
 """Soak: one long ``bedlamcc generate`` (quickstart, 2 workers) while each render worker's
 resident memory (RSS) is sampled; goal: no worker grows more than 10 % after its warm-up.
 
-    python -m benchmarks.bench_soak [--samples 1000] [--workers 2] [--restart-every N] [--quick]
+    python -m benchmarks.bench_soak [--samples 1000] [--workers 2] [--restart-every N]
+        [--max-minutes M] [--quick]
 
 A worker lives for ``render.restart_every`` samples (the pool then replaces it, see
 ``bedlamcc.executors``), so growth is measured per worker lifetime: RSS at the end of its warm-up
@@ -15,7 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
+import signal
 import statistics
 import subprocess
 import sys
@@ -83,8 +84,10 @@ class Worker:
                 "end_mib": end, "peak_mib": max(self.rss), "growth": end / warm - 1.0}
 
 
-def soak(samples: int, workers: int, restart_every: int | None, interval_s: float, out: Path) -> tuple[dict, float]:
-    """Run generate into ``out`` and sample its workers; returns ({pid: Worker}, wall seconds)."""
+def soak(samples: int, workers: int, restart_every: int | None, interval_s: float, out: Path,
+         max_s: float) -> tuple[dict, float, int]:
+    """Run generate into ``out`` and sample its workers, stopping it (as Ctrl-C does) after
+    ``max_s`` seconds; returns ({pid: Worker}, wall seconds, samples rendered)."""
     command = [sys.executable, "-m", "bedlamcc.cli", "generate", "--config", "quickstart", "--out", str(out),
                "--num-samples", str(samples), "--workers", str(workers), "--quiet"]
     if restart_every:
@@ -92,8 +95,12 @@ def soak(samples: int, workers: int, restart_every: int | None, interval_s: floa
     start = time.monotonic()
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     seen: dict[int, Worker] = {}
+    stopped = False
     while process.poll() is None:
         now = time.monotonic() - start
+        if now > max_s and not stopped:
+            process.send_signal(signal.SIGINT)
+            stopped = True
         for pid in worker_pids(process.pid):
             value = rss_mib(pid)
             if value is not None:
@@ -101,9 +108,10 @@ def soak(samples: int, workers: int, restart_every: int | None, interval_s: floa
                 worker.times.append(now)
                 worker.rss.append(value)
         time.sleep(interval_s)
-    if process.returncode != 0:
+    if process.returncode != 0 and not (stopped and process.returncode == 130):
         raise SystemExit(f"generate failed ({process.returncode}): {process.stderr.read()[-2000:]}")
-    return seen, time.monotonic() - start
+    done = sum(json.loads(p.read_text())["count"] for p in (out / "shards").glob("shard-*.json"))
+    return seen, time.monotonic() - start, done
 
 
 def envelope(workers: dict, wall_s: float, warmup_s: float) -> tuple[float, float]:
@@ -125,15 +133,18 @@ def main(argv=None) -> None:
     parser.add_argument("--warmup-s", type=float, default=40.0)
     parser.add_argument("--interval-s", type=float, default=1.0)
     parser.add_argument("--json", type=Path, default=None, help="write the RSS series here")
+    parser.add_argument("--max-minutes", type=float, default=float("inf"),
+                        help="stop the run (as Ctrl-C does) after this long and report what it did")
     parser.add_argument("--quick", action="store_true", help="64 samples, 15 s warm-up (make bench)")
     args = parser.parse_args(argv)
     if args.quick:
         args.samples, args.warmup_s, args.interval_s = 64, 15.0, 0.5
     with tempfile.TemporaryDirectory() as tmp:
-        workers, wall_s = soak(args.samples, args.workers, args.restart_every, args.interval_s, Path(tmp) / "d")
+        workers, wall_s, done = soak(args.samples, args.workers, args.restart_every, args.interval_s,
+                                     Path(tmp) / "d", 60 * args.max_minutes)
     rows = [g for w in workers.values() if (g := w.growth(args.warmup_s)) is not None]
-    print(f"soak: {args.samples} quickstart samples, {args.workers} workers, restart_every "
-          f"{args.restart_every or 'default (200)'}, {wall_s:.0f} s ({args.samples / wall_s:.2f} samples/s), "
+    print(f"soak: {done} of {args.samples} quickstart samples rendered, {args.workers} workers, restart_every "
+          f"{args.restart_every or 'default (200)'}, {wall_s:.0f} s ({done / wall_s:.2f} samples/s), "
           f"{len(workers)} worker processes over the run")
     for row in rows:
         print(f"  worker {row['pid']}: {row['lifetime_s']:.0f} s, RSS {row['warm_mib']:.0f} MiB after warm-up "
