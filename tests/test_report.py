@@ -58,12 +58,14 @@ def test_demo_report_headings_nest(tmp_path):
 
     from blade.demo import write_summary
 
-    (tmp_path / "camera").mkdir()
-    (tmp_path / "eval_tz").mkdir()
+    for folder in ("camera", "eval_tz", "evaluate"):
+        (tmp_path / folder).mkdir()
     (tmp_path / "camera" / "camera_report.md").write_text("# Camera solving (2 samples)\n\n| a |\n")
     (tmp_path / "eval_tz" / "tz_eval.md").write_text("# F^Tz on split `test`\n\n| b |\n")
+    (tmp_path / "evaluate" / "table.md").write_text("# End-to-end evaluation\n\n## Means\n\n| c |\n")
     text = write_summary(tmp_path, SimpleNamespace(text=lambda: "checked 1 shard(s): OK")).read_text()
     levels = [len(m) for m in re.findall(r"^(#+) ", text, flags=re.M)]
     assert levels.count(1) == 1 and levels[0] == 1
     assert all(b - a <= 1 for a, b in zip(levels, levels[1:])), levels
     assert "### Camera solving" in text and "### F^Tz on split" in text
+    assert "### End-to-end evaluation" in text and "#### Means" in text

@@ -20,7 +20,8 @@ from tqdm import tqdm
 
 from bedlamcc.atomic import atomic_write_json
 from bedlamcc.errors import ConfigError, DatasetError
-from blade.evaluation.rows import SampleCase, mesh_requests, score_case, table_rows
+from blade.evaluation.cases import make_cases, split_records
+from blade.evaluation.rows import score_case, table_rows
 
 RESULTS_FILE = "results.jsonl"
 RUN_FILE = "evaluation.json"
@@ -41,13 +42,6 @@ class EvaluationRun:
         return {"data": str(Path(self.data).resolve()), "split": self.split, "tz": self.tz,
                 "pose": self.pose, "base_pose": self.base_pose, "limit": self.limit,
                 "rows": [r.as_dict() for r in rows]}
-
-
-def split_records(source, split: str, limit: int | None):
-    """Raw records of ``split`` in shard order (the first ``limit``)."""
-    records = (r for unit in source.units(split) for r in source.records(unit)
-               if source.split_of(r) == split)
-    return itertools.islice(records, limit)
 
 
 def open_results(out: Path, record: dict) -> set[str]:
@@ -91,28 +85,6 @@ def read_results(out: Path) -> list[dict]:
     if not path.is_file():
         return []
     return [row for line in path.read_text().splitlines() for row in json.loads(line)["rows"]]
-
-
-def make_cases(samples: list[dict], networks, rows) -> list[SampleCase]:
-    """Run the networks on a chunk of decoded samples and gather each sample's inputs."""
-    before = networks.seconds
-    tz = {"pred": networks.predicted_tz(samples),
-          "gt": np.array([s["labels"].tz for s in samples], np.float64)}
-    meshes = {}
-    for mesh, tz_kind in mesh_requests(rows):
-        meshes[(mesh, tz_kind)] = networks.meshes(samples, mesh, tz["gt" if tz_kind == "-" else tz_kind])
-    share = (networks.seconds - before) / max(1, len(samples))
-    cases = []
-    for i, sample in enumerate(samples):
-        labels = sample["labels"]
-        gt_vertices, gt_joints = meshes[("gt", "-")][i] if ("gt", "-") in meshes else \
-            networks.meshes([sample], "gt", tz["gt"][i:i + 1])[0]
-        cases.append(SampleCase(
-            key=sample["key"], tz={k: float(v[i]) for k, v in tz.items()},
-            meshes={k: v[i] for k, v in meshes.items()}, K=labels.K, T=np.asarray(labels.T, float),
-            joints_rel=gt_joints, vertices_rel=gt_vertices, seg=np.asarray(sample["seg"]),
-            network_seconds=share))
-    return cases
 
 
 def evaluate(data_dir: str | Path, out: str | Path, *, split: str = "test", tz: str, pose: str,

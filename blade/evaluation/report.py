@@ -205,7 +205,7 @@ def overlays(keys: list[tuple[str, str]], rows: list[dict], networks, source, sp
              methods: list[str], table_rows):
     """Draw the picked samples under each method (recomputes their meshes and cameras)."""
     from bedlamcc.raster import project, rasterize_mask
-    from blade.evaluation.pipeline import make_cases, split_records
+    from blade.evaluation.cases import make_cases, split_records
     from blade.evaluation.rows import place
 
     wanted = {key for _, key in keys}
