@@ -186,10 +186,11 @@ def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
         path.write_bytes(b"left by a killed run")
     (tmp / f"{PREFIX}{HOST}-{dead_pid}" / "worker-7" / "blender_x").mkdir(parents=True)
 
-    process = run_generate(out, tmp, "--num-samples", "40", "--workers", "2", start_new_session=True)
+    process = run_generate(out, tmp, "--num-samples", "160", "--workers", "2", start_new_session=True)
     deadline = time.monotonic() + 240
     while not list((out / "shards").glob("shard-*.json")) and time.monotonic() < deadline:
         time.sleep(0.2)
+    # 160 samples in 80 shards: rendering still has seconds to go when the first shard lands
     os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C does: the whole process group
     _, err = process.communicate(timeout=120)
     lines = our_lines(err)
@@ -201,7 +202,7 @@ def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
     assert not [p for p in (out / "shards").iterdir() if p.name.startswith(".")], "partials of the killed workers"
 
     done = {p.name for p in (out / "shards").glob("shard-*.json")}
-    resumed = run_generate(out, tmp, "--num-samples", "40")
+    resumed = run_generate(out, tmp, "--num-samples", "160")
     stdout, err = resumed.communicate(timeout=600)
     assert resumed.returncode == 0, err
     assert f"({len(done)} already complete)" in stdout and "manifest:" in stdout

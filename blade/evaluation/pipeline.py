@@ -15,7 +15,6 @@ import multiprocessing
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from bedlamcc.atomic import atomic_write_json
