@@ -186,7 +186,11 @@ def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
         path.write_bytes(b"left by a killed run")
     (tmp / f"{PREFIX}{HOST}-{dead_pid}" / "worker-7" / "blender_x").mkdir(parents=True)
 
-    process = run_generate(out, tmp, "--num-samples", "160", "--workers", "2", start_new_session=True)
+    # A test runner started in the background by a non-interactive shell inherits SIGINT as
+    # ignored, and Python then never raises KeyboardInterrupt: give the child the default
+    # disposition, as an interactive Ctrl-C would find it.
+    process = run_generate(out, tmp, "--num-samples", "160", "--workers", "2", start_new_session=True,
+                           preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 240
     while not list((out / "shards").glob("shard-*.json")) and time.monotonic() < deadline:
         time.sleep(0.2)
