@@ -173,6 +173,17 @@ def our_lines(stderr: str) -> list[str]:
 
 @pytest.mark.render
 @requires_bpy
+def _interactive_sigint() -> None:
+    """In the child before exec: SIGINT unblocked and at its default, as a terminal's Ctrl-C
+    finds a command. A test process may hold SIGINT blocked or ignored (earlier tests' Ray or
+    worker pools, a runner started in the background by a non-interactive shell), and children
+    inherit both, so the signal would never arrive."""
+    import signal
+
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
     import os
     import signal
@@ -186,11 +197,8 @@ def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
         path.write_bytes(b"left by a killed run")
     (tmp / f"{PREFIX}{HOST}-{dead_pid}" / "worker-7" / "blender_x").mkdir(parents=True)
 
-    # A test runner started in the background by a non-interactive shell inherits SIGINT as
-    # ignored, and Python then never raises KeyboardInterrupt: give the child the default
-    # disposition, as an interactive Ctrl-C would find it.
     process = run_generate(out, tmp, "--num-samples", "160", "--workers", "2", start_new_session=True,
-                           preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                           preexec_fn=_interactive_sigint)
     deadline = time.monotonic() + 240
     while not list((out / "shards").glob("shard-*.json")) and time.monotonic() < deadline:
         time.sleep(0.2)
