@@ -21,7 +21,7 @@ _PUBLIC = {
     "camera_inputs": "blade.solve_camera", "solve_dataset": "blade.solve_camera",
     "ShardSource": "blade.data", "TzStream": "blade.data", "make_loader": "blade.data",
     "make_example": "blade.data", "DataConfig": "blade.train_config", "TrainConfig": "blade.train_config",
-    "tz_predictor": "blade.predict",
+    "TzPredictor": "blade.tz_source",
     "Predictor": "blade.wild.predictor", "Prediction": "blade.wild.predictor",
     "evaluate": "blade.evaluation.pipeline",
     "load_trained_model": "blade.checkpoint",

@@ -9,8 +9,9 @@ Presets in ``configs/train/``: ``pose-vitb`` (paper-like: ViT-B/16 at 448 px, bf
   ``control`` (a base checkpoint frozen; a trainable copy of its backbone gets Tz, ControlNet
   style, see :mod:`blade.models.pose_net`). ``base_checkpoint`` is required by the last two
   and must be a ``pose`` checkpoint of stage ``base`` or ``finetune``.
-- ``tz_source``: what the control stage is given as Tz: ``gt``, ``noisy:S`` (``Tz_gt (1 + S e)``,
-  e ~ N(0, 1), at least 5 cm) or the path of a frozen F^Tz checkpoint (run on the person crop).
+- ``tz_source``: what the control stage is given as Tz (:mod:`blade.tz_source`): ``gt``,
+  ``noisy:S`` (``Tz_gt (1 + S e)``, e ~ N(0, 1), at least 5 cm) or the path of a frozen F^Tz
+  checkpoint (run on the person crop).
 - ``loss``: the weights of BLADE's loss (shape L1 1, pose geodesic 1, joints L1 5, vertices L1
   5) and ``vertex_subset``, the number of vertices the vertex loss uses (None: all; a fixed
   subset spread over the vertex order, ``blade.body_layer.vertex_subset``).
@@ -27,6 +28,7 @@ from pydantic import Field, field_validator, model_validator
 from bedlamcc.config_base import Strict
 from blade.run_config import LoopDataConfig, LoopOptimConfig, RunConfig, load_run_config, validate_run_config
 from blade.train_config import AugmentConfig
+from blade.tz_source import parse_tz_source
 
 PATCH_SIZES = {"vit": 16, "dinov2": 14}
 """Patch size (px) of each backbone kind."""
@@ -104,21 +106,6 @@ class PoseLossConfig(Strict):
     vertex_subset: int | None = Field(None, gt=0, description="vertices in the vertex loss (None: all)")
 
 
-def parse_tz_source(text: str) -> tuple[str, float | str]:
-    """``("gt", 0.0)``, ``("noisy", S)`` or ``("checkpoint", PATH)`` from a ``tz_source`` value."""
-    if text == "gt":
-        return "gt", 0.0
-    if text.startswith("noisy:"):
-        try:
-            sigma = float(text.split(":", 1)[1])
-        except ValueError:
-            sigma = -1.0
-        if not sigma >= 0:
-            raise ValueError(f"noisy:S needs a number S >= 0 (e.g. noisy:0.1), got {text!r}")
-        return "noisy", sigma
-    return "checkpoint", text
-
-
 class PoseTrainConfig(RunConfig):
     """One F^pose training run (see the module docstring)."""
 
@@ -134,7 +121,7 @@ class PoseTrainConfig(RunConfig):
     @field_validator("tz_source")
     @classmethod
     def _tz_source_form(cls, value: str) -> str:
-        parse_tz_source(value)
+        parse_tz_source(value, "tz_source", must_exist=False)  # a checkpoint is opened when used
         return value
 
     @model_validator(mode="after")

@@ -22,10 +22,9 @@ import torch
 import torch.nn.functional as F
 
 from blade.data import ExampleStream, SampleSource, photometric_augment
-from blade.pose_config import PoseDataConfig, parse_tz_source
+from blade.pose_config import PoseDataConfig
 from blade.pose_targets import pose_targets
-
-MIN_NOISY_TZ = 0.05  # metres: noisy Tz never goes below this (as in blade.solve_camera)
+from blade.tz_source import TzPredictor, index_noise, noisy_tz, parse_tz_source
 
 TzInput = Callable[[dict, "torch.Generator | None"], float]
 """``tz_input(sample, gen) -> Tz`` (m) given to the network for a decoded sample."""
@@ -47,27 +46,19 @@ def letterbox(rgb: np.ndarray, size: int) -> tuple[torch.Tensor, tuple[float, fl
 
 
 def make_tz_input(tz_source: str) -> TzInput:
-    """The Tz given to the network: ``gt`` (the label), ``noisy:S`` (``Tz_gt (1 + S e)``,
-    e ~ N(0, 1), at least 5 cm) or a F^Tz checkpoint path (its prediction on its own person
-    crop, CPU, in the loader)."""
-    kind, value = parse_tz_source(tz_source)
-    if kind == "gt":
+    """The Tz given to the network (:mod:`blade.tz_source`): ``gt`` (the label), ``noisy:S``
+    (training: from the sample's generator; evaluation: seeded by the sample index) or a F^Tz
+    checkpoint path (its prediction on its own person crop, CPU, in the loader)."""
+    source = parse_tz_source(tz_source, "tz_source")
+    if source.kind == "gt":
         return lambda sample, gen: float(sample["labels"].tz)
-    if kind == "noisy":
-        return _noisy(float(value))
-    from blade.predict import tz_predictor
+    if source.kind == "checkpoint":
+        predictor = TzPredictor(source.path)
+        return lambda sample, gen: predictor.sample_tz(sample)
 
-    predict = tz_predictor(value)
-    return lambda sample, gen: predict(sample)
-
-
-def _noisy(sigma: float) -> TzInput:
     def noisy(sample: dict, gen: torch.Generator | None) -> float:
-        if gen is None:
-            e = float(np.random.default_rng([7, int(sample["labels"].index)]).standard_normal())
-        else:
-            e = float(torch.randn((), generator=gen))
-        return max(MIN_NOISY_TZ, float(sample["labels"].tz) * (1.0 + sigma * e))
+        e = index_noise(7, sample["labels"].index) if gen is None else float(torch.randn((), generator=gen))
+        return float(noisy_tz(sample["labels"].tz, source.sigma, e))
     return noisy
 
 

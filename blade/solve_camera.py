@@ -68,21 +68,18 @@ def camera_inputs(sample):
 
 
 def _tz_picker(tz_source, seed):
-    """``pick(index, sample, inputs) -> tz`` for ``"gt"``, ``"noisy:SIGMA"`` (``Tz_gt (1 + SIGMA e)``,
-    ``e ~ N(0, 1)`` seeded by ``(seed, index)``, at least 5 cm) or a callable ``f(sample) -> tz``."""
+    """``pick(index, sample, inputs) -> tz`` for ``"gt"``, ``"noisy:SIGMA"`` (:mod:`blade.tz_source`,
+    ``e`` seeded by ``(seed, index)``) or a callable ``f(sample) -> tz``."""
+    from blade.tz_source import index_noise, noisy_tz, parse_tz_source
+
     if callable(tz_source):
         return lambda i, sample, inputs: float(tz_source(sample))
-    if tz_source == "gt":
+    source = parse_tz_source(str(tz_source), "tz_source", must_exist=False)
+    if source.kind == "gt":
         return lambda i, sample, inputs: inputs["tz"]
-    if isinstance(tz_source, str) and tz_source.startswith("noisy:"):
-        sigma = float(tz_source.split(":", 1)[1])
-
-        def noisy(i, sample, inputs):
-            e = np.random.default_rng([seed, i]).standard_normal()
-            return max(0.05, inputs["tz"] * (1.0 + sigma * e))
-
-        return noisy
-    raise ConfigError(f"unknown Tz source {tz_source!r}: use gt, noisy:SIGMA or a checkpoint")
+    if source.kind == "noisy":
+        return lambda i, sample, inputs: float(noisy_tz(inputs["tz"], source.sigma, index_noise(seed, i)))
+    raise ConfigError(f"unknown Tz source {tz_source!r}: use gt, noisy:SIGMA or a TzPredictor")
 
 
 def solve_dataset(

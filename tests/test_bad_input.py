@@ -271,7 +271,7 @@ def test_limit_below_one_names_the_option(capsys, tmp_path, data, option):
 @pytest.mark.parametrize("value", ["noisy:nan", "noisy:-0.5", "noisy:inf", "noisy:x"])
 def test_noisy_tz_needs_a_finite_sigma(capsys, tmp_path, data, value):
     err = one_line(blade_main, ["solve-camera", "--data", data, "--tz", value, "--out", tmp_path / "c"], capsys)
-    assert "SIGMA must be a finite number >= 0" in err
+    assert "noisy:S needs a finite S >= 0" in err
 
 
 def test_solve_camera_on_an_empty_split_writes_nothing(capsys, tmp_path, data):

@@ -28,7 +28,7 @@ def test_verify_of_a_non_dataset_fails_cleanly(capsys, tmp_path):
 def test_solve_camera_rejects_an_unknown_tz_source(capsys, tmp_path):
     code = blade_main(["solve-camera", "--data", str(tmp_path), "--tz", "oracle"])
     assert code == 2
-    assert "neither gt, noisy:SIGMA nor a checkpoint" in capsys.readouterr().err
+    assert "neither gt, noisy:S nor a F^Tz checkpoint" in capsys.readouterr().err
 
 
 def test_solve_camera_needs_an_out_folder_without_a_checkpoint(capsys, tmp_path):

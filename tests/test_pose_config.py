@@ -5,7 +5,8 @@ import pytest
 
 from bedlamcc.config import load_config
 from bedlamcc.errors import ConfigError
-from blade.pose_config import load_pose_config, parse_tz_source
+from blade.pose_config import load_pose_config
+from blade.tz_source import TzSource, noisy_tz, parse_tz_source
 
 
 @pytest.mark.parametrize("name", ["pose-tiny", "pose-cpu", "pose-vitb"])
@@ -43,8 +44,12 @@ def test_config_errors_name_the_key(overrides, words):
 
 
 def test_tz_sources():
-    assert parse_tz_source("gt") == ("gt", 0.0)
-    assert parse_tz_source("noisy:0.1") == ("noisy", 0.1)
-    assert parse_tz_source("runs/tz/step.pt") == ("checkpoint", "runs/tz/step.pt")
+    assert parse_tz_source("gt") == TzSource("gt")
+    assert parse_tz_source("noisy:0.1") == TzSource("noisy", sigma=0.1)
+    assert parse_tz_source("runs/tz/step.pt", must_exist=False).path.name == "step.pt"
+    for bad in ("noisy:-1", "noisy:nan", "noisy:x", "runs/no/such"):
+        with pytest.raises(ConfigError, match="--tz"):
+            parse_tz_source(bad)
+    assert noisy_tz([1.0, 0.1], 0.5, [1.0, -3.0]).tolist() == [1.5, 0.05]  # floor at 5 cm
     cfg = load_pose_config("pose-tiny", ["stage=control", "base_checkpoint=b.pt", "tz_source=noisy:0.05"])
     assert cfg.uses_tz

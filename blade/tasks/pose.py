@@ -28,7 +28,7 @@ from blade.body_layer import BodyLayer, vertex_subset
 from blade.data import SampleSource
 from blade.losses import pose_losses
 from blade.pose_config import (PoseLossConfig, PoseModelConfig, PoseOptimConfig, PoseTrainConfig, load_pose_config,
-                               parse_tz_source, validate_pose_config)
+                               validate_pose_config)
 from blade.pose_data import PoseStream, make_tz_input
 
 BASE_STAGES = ("base", "finetune")
@@ -115,7 +115,7 @@ class PoseTask:
         tz_source = cfg.tz_source if cfg.uses_tz else "gt"
         return PoseStream(source, split, cfg.data, image_size=cfg.model.image_size,
                           body_model=self.body_model, vertex_index=self.vertex_index,
-                          tz_input=make_tz_input(tz_source), noisy=parse_tz_source(tz_source)[0] == "noisy",
+                          tz_input=make_tz_input(tz_source), noisy=tz_source.startswith("noisy:"),
                           train=train, seed=seed, rank=rank, world_size=world_size, start_batch=start_batch)
 
     def body_layer(self, device: torch.device) -> BodyLayer:

@@ -64,16 +64,14 @@ class Predictor:
 
     def __init__(self, tz: str | Path | None = None, pose: str | Path | None = None,
                  device: str = "cpu", segmenter=None):
-        from blade.checkpoint import load_trained_model
         from blade.devices import pick_device
         from blade.models.default import default_checkpoint
-        from blade.tasks.tz import TZ
+        from blade.tz_source import TzPredictor
 
         self.device = pick_device(device)
         self.tz_path = Path(tz) if tz else default_checkpoint("tz")
         self.pose_path = Path(pose) if pose else default_checkpoint("pose")
-        self.tz_model, self.tz_cfg = load_trained_model(self.tz_path, TZ)
-        self.tz_model.eval().to(self.device)
+        self.tz_model = TzPredictor(self.tz_path, self.device)
         self.pose_model, self.pose_cfg, self.task = _load_pose(self.pose_path, self.device)
         self._segmenter = segmenter
 
@@ -91,7 +89,7 @@ class Predictor:
         photo = image if isinstance(image, Photo) else _as_photo(image, name)
         start = time.perf_counter()
         work_mask = self._work_mask(photo, mask)
-        tz = self._tz(photo.work, work_mask)
+        tz = self.tz_model.crop_tz(photo.work, work_mask)
         vertices, joints, shape, rotations = self._mesh(photo.work, tz)
         from blade.camera import solve_camera
 
@@ -112,14 +110,6 @@ class Predictor:
                                   f"{100 * work.mean():.2f} % of the image; at least "
                                   f"{100 * MIN_PERSON_FRACTION:g} % is needed)")
         return work
-
-    @torch.no_grad()
-    def _tz(self, rgb: np.ndarray, mask: np.ndarray) -> float:
-        from blade.data import crop_resize, person_box
-
-        box = person_box(mask.astype(np.uint8), self.tz_cfg.data.bbox_scale)
-        crop = crop_resize(rgb, box, self.tz_cfg.data.crop_size)
-        return float(self.tz_model(crop[None].to(self.device))[0])
 
     @torch.no_grad()
     def _mesh(self, rgb: np.ndarray, tz: float):
