@@ -6,7 +6,9 @@ flushed to disk and renamed, so a crash never leaves a truncated checkpoint unde
 Files hold only tensors and plain Python values and are read with ``weights_only=True``.
 Contents (format version 2, docs/CONTRACTS.md): ``format_version``, ``task`` ("tz", "pose"),
 ``step``, ``model``, ``optimizer``, ``scheduler``, ``config``, ``rng`` (one state per rank),
-``world_size``. Version 1 files (no ``format_version`` / ``task``) are F^Tz checkpoints.
+``world_size``. Version 1 files (no ``format_version`` / ``task``) are F^Tz checkpoints. Model
+files written by ``blade export`` (:mod:`blade.export`: weights only, fp16 or int8, with
+``provenance``) load the same way, widened to float32.
 Anything unusable raises ``CheckpointError`` naming the file.
 """
 from __future__ import annotations
@@ -91,7 +93,9 @@ def load_checkpoint(path: str | Path, task: str | None = None) -> dict:
     theirs = state.setdefault("task", LEGACY_TASK)
     if task is not None and theirs != task:
         raise CheckpointError(f"{path} is a {theirs!r} checkpoint, but this command needs a {task!r} checkpoint")
-    return state
+    from blade.export import expand_weights
+
+    return expand_weights(state)
 
 
 def load_trained_model(path: str | Path, task: "Task") -> tuple["nn.Module", Any]:
