@@ -1,4 +1,4 @@
-"""blade command line: train-tz, train-pose, eval-tz, eval-pose, solve-camera.
+"""blade command line: train, evaluate and export BLADE's networks; predict on photos.
 
 Every parser lives here and imports nothing heavy: torch, transformers and the commands' modules
 are imported when a command runs, so ``blade --help`` answers at once. One flag per meaning
@@ -125,6 +125,8 @@ def add_eval_pose_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tz", default=None, metavar="SOURCE",
                         help="Tz given to a control-stage model: gt | noisy:SIGMA | a F^Tz checkpoint "
                              "(default: the one it was trained with)")
+    parser.add_argument("--shuffle-tz", action="store_true",
+                        help="give each sample the Tz of the next one in its batch (does the model use Tz?)")
 
 
 def run_eval_pose(args: argparse.Namespace) -> int:
@@ -133,7 +135,7 @@ def run_eval_pose(args: argparse.Namespace) -> int:
 
     report = eval_pose(args.checkpoint, args.data, args.split, args.out, tz_source=args.tz,
                        batch_size=args.batch_size, num_workers=args.workers, device=args.device,
-                       limit=args.limit)
+                       limit=args.limit, shuffle_tz=args.shuffle_tz)
     print(markdown(report))
     print(f"written to {report['out_dir']}")
     return 0
@@ -154,21 +156,15 @@ def add_solve_camera_args(parser: argparse.ArgumentParser) -> None:
 
 
 def tz_source_of(text: str):
-    """'gt', 'noisy:S' or a checkpoint path turned into the solver's Tz source."""
-    if text == "gt":
+    """'gt', 'noisy:S' or a F^Tz checkpoint path turned into the solver's Tz source."""
+    from blade.tz_source import parse_tz_source
+
+    source = parse_tz_source(text)
+    if source.kind != "checkpoint":
         return text
-    if text.startswith("noisy:"):
-        try:
-            sigma = float(text.split(":", 1)[1])
-        except ValueError:
-            sigma = -1.0
-        if not (math.isfinite(sigma) and sigma >= 0):
-            raise ConfigError(f"--tz {text!r}: SIGMA must be a finite number >= 0, e.g. noisy:0.1")
-        return text
-    if not (Path(text).exists() or text.endswith(".pt")):
-        raise ConfigError(f"--tz {text!r} is neither gt, noisy:SIGMA nor a checkpoint file")
-    from blade.predict import tz_predictor
-    return tz_predictor(text)
+    from blade.tz_source import TzPredictor
+
+    return TzPredictor(source.path)
 
 
 def _camera_out(args: argparse.Namespace) -> Path:
@@ -228,6 +224,9 @@ def add_evaluate_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=positive_int, default=1, metavar="K",
                         help="processes for the per-image camera solver")
     parser.add_argument("--device", default="cpu", choices=("auto", "cpu", "cuda"), help="where the networks run")
+    parser.add_argument("--mask", default="gt", choices=("gt", "mediapipe"),
+                        help="person mask F^Tz crops and the solver fits: the rendered one, or "
+                             "MediaPipe's on the RGB (as on photos)")
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
@@ -235,7 +234,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from blade.evaluation.pipeline import evaluate
 
     out = evaluate(args.data, args.out, split=args.split, tz=args.tz, pose=args.pose,
-                   base_pose=args.base_pose, limit=args.limit, workers=args.workers, device=args.device)
+                   base_pose=args.base_pose, limit=args.limit, workers=args.workers, device=args.device,
+                   mask=args.mask)
     print((out / "table.md").read_text())
     print(f"report: {out / 'index.html'}")
     return 0
@@ -262,6 +262,38 @@ def run_predict(args: argparse.Namespace) -> int:
                           device=args.device)
 
 
+# --- export ------------------------------------------------------------------------------------
+
+def add_export_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--checkpoint", required=True, metavar="FILE", help="a RUN/checkpoints/step_N.pt")
+    parser.add_argument("--out", required=True, metavar="FILE", help="the model file to write (and FILE.json beside it)")
+    parser.add_argument("--precision", default="fp16", choices=("fp32", "fp16", "int8"),
+                        help="weight storage: as trained, half precision, or int8 rows with a scale each")
+    parser.add_argument("--data", default=None, metavar="DIR", help="the training dataset, recorded (name, seed, size)")
+    parser.add_argument("--report", action="append", default=[], metavar="JSON",
+                        help="an evaluation report to record (e.g. RUN/eval/test-step_N/tz_eval.json); repeatable")
+    parser.add_argument("--reference-data", default=None, metavar="DIR",
+                        help="record the model's predictions on this dataset's first samples (checked by tests)")
+    parser.add_argument("--reference-samples", type=positive_int, default=8, metavar="N",
+                        help="how many samples --reference-data records")
+    parser.add_argument("--command-line", default=None, metavar="TEXT", help="how the checkpoint was trained, recorded")
+
+
+def run_export(args: argparse.Namespace) -> int:
+    """Write a compact model file with its provenance; print the provenance."""
+    import json
+
+    from blade.export import add_reference, export_model, training_provenance
+
+    provenance = training_provenance(args.data, args.report, args.command_line)
+    record = export_model(args.checkpoint, args.out, args.precision, provenance)
+    if args.reference_data:
+        record = add_reference(args.out, args.reference_data, args.reference_samples)
+    print(json.dumps({k: v for k, v in record.items() if k != "reports"}, indent=1))
+    print(f"wrote {args.out} ({record['file_bytes'] / 1e6:.2f} MB) and {args.out}.json")
+    return 0
+
+
 COMMANDS = (
     ("train-tz", "train the pelvis-depth network F^Tz (resumes a run folder)", add_train_tz_args, run_train_tz),
     ("train-pose", "train the Tz-conditioned body-mesh network F^pose (stages base, finetune, control)",
@@ -276,6 +308,8 @@ COMMANDS = (
      add_evaluate_args, run_evaluate),
     ("predict", "mesh and camera for photos of people (MediaPipe person masks)",
      add_predict_args, run_predict),
+    ("export", "a compact model file (weights only, fp16 or int8) with its provenance",
+     add_export_args, run_export),
 )
 
 

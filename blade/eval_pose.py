@@ -5,7 +5,9 @@ PA-MPJPE after per-sample Procrustes alignment; PVE over every vertex, pelvis-re
 camera axes, so the root orientation counts. Mean and median over all samples and per band of
 true Tz (:data:`blade.eval_tz.DEPTH_BANDS`). Baseline: one body for every sample, the mean
 shape and the per-joint chordal mean rotation (root in the camera frame included) of the train
-split's targets. The control stage is given Tz from ``tz_source`` (default: its training's).
+split's targets. The control stage is given Tz from ``tz_source`` (default: its training's);
+``shuffle_tz`` gives each sample the Tz of the next sample in its batch instead (the last
+gets the first's), the ablation that asks whether the model uses Tz at all.
 
 Writes ``pose_eval.json``, ``pose_eval.md`` and ``pose_predictions.csv`` (per sample: key, Tz,
 MPJPE, PA-MPJPE, PVE) to ``RUN/eval-pose/{split}-step_N`` by default.
@@ -81,13 +83,15 @@ def band_table(errors: dict[str, np.ndarray], tz_gt: np.ndarray) -> dict[str, di
 @torch.no_grad()
 def predict_errors(model, task: PoseTask, source: SampleSource, split: str, cfg: PoseTrainConfig,
                    constant: tuple[torch.Tensor, torch.Tensor], device: torch.device, workers: int,
-                   limit: int | None) -> tuple[list[str], np.ndarray, dict, dict]:
+                   limit: int | None, shuffle_tz: bool = False) -> tuple[list[str], np.ndarray, dict, dict]:
     """(keys, Tz_gt, model errors, constant errors) per sample of ``split`` (mm)."""
     model.eval().to(device)
     layer = task.body_layer(device)
     const_vertices, const_joints = layer(constant[0][None].to(device), constant[1][None].to(device))
     keys, tz, model_err, const_err = [], [], {m: [] for m in METRICS}, {m: [] for m in METRICS}
     for batch in _batches(task, source, split, cfg, workers, limit):
+        if shuffle_tz:
+            batch = {**batch, "tz_input": torch.roll(batch["tz_input"], -1)}
         prediction = task.forward(model, batch, device)
         gt = batch["joints"].double(), batch["vertices"].double()
         size = len(batch["key"])
@@ -105,6 +109,12 @@ def predict_errors(model, task: PoseTask, source: SampleSource, split: str, cfg:
     return keys[:n], np.concatenate(tz)[:n], stack(model_err), stack(const_err)
 
 
+def _tz_label(cfg: PoseTrainConfig, shuffle_tz: bool) -> str:
+    if not cfg.uses_tz:
+        return "unused"
+    return f"{cfg.tz_source}, shuffled across the batch" if shuffle_tz else cfg.tz_source
+
+
 def markdown(report: dict) -> str:
     """The report as Markdown (errors in mm)."""
     title = (f"# F^pose ({report['stage']}, Tz: {report['tz_source']}) on split `{report['split']}` "
@@ -116,7 +126,8 @@ def markdown(report: dict) -> str:
 def eval_pose(checkpoint: str | Path, data_dir: str | Path | None, split: str = "test",
               out_dir: str | Path | None = None, *, source: SampleSource | None = None,
               body_model=None, tz_source: str | None = None, batch_size: int | None = None,
-              num_workers: int = 0, device: str = "auto", limit: int | None = None) -> dict:
+              num_workers: int = 0, device: str = "auto", limit: int | None = None,
+             shuffle_tz: bool = False) -> dict:
     """Evaluate a pose checkpoint on ``split``; writes the report files and returns the report.
 
     ``source`` / ``body_model`` replace the dataset folder (tests). DatasetError when the
@@ -135,9 +146,9 @@ def eval_pose(checkpoint: str | Path, data_dir: str | Path | None, split: str = 
     target = torch.device("cuda" if use_cuda else "cpu")
     constant = mean_body(task, source, cfg, num_workers)
     keys, tz_gt, model_err, const_err = predict_errors(model, task, source, split, cfg, constant,
-                                                       target, num_workers, limit)
+                                                       target, num_workers, limit, shuffle_tz)
     report = {"checkpoint": str(checkpoint), "split": split, "stage": cfg.stage,
-              "tz_source": cfg.tz_source if cfg.uses_tz else "unused", "num_samples": len(keys),
+              "tz_source": _tz_label(cfg, shuffle_tz), "num_samples": len(keys),
               "model": band_table(model_err, tz_gt), "constant": band_table(const_err, tz_gt)}
     out = Path(out_dir) if out_dir else default_report_dir(checkpoint, "eval-pose", split, limit)
     writer = ReportWriter(out)

@@ -105,6 +105,21 @@ def test_bad_input_is_one_line(capsys, tiny_dataset, tiny_models, tmp_path):
     assert "noisy:S" in one_line_error(capsys, base + ["--tz", "noisy:-1", "--pose", pose])
 
 
+def test_mediapipe_masks_replace_the_rendered_ones_and_are_scored_against_them(tiny_dataset, tiny_models,
+                                                                               tmp_path):
+    pytest.importorskip("mediapipe")
+    out = tmp_path / "mp"
+    assert blade_main(["evaluate", "--data", str(tiny_dataset), "--split", "test", "--tz",
+                       str(tiny_models["tz"]), "--pose", "gt", "--out", str(out), "--limit", "2",
+                       "--mask", "mediapipe"]) == 0
+    rows = json.loads((out / "results.json").read_text())["rows"]
+    ious = {r["key"]: r["mask_IoU"] for r in rows}
+    assert len(ious) == 2 and all(0 <= v <= 100 for v in ious.values())
+    assert any(v < 100 for v in ious.values())  # MediaPipe's mask is never the rendered one exactly
+    assert "Person masks from mediapipe" in (out / "table.md").read_text()
+    assert json.loads((out / "evaluation.json").read_text())["mask"] == "mediapipe"
+
+
 def test_other_arguments_are_refused_in_the_same_report_folder(capsys, report, tiny_dataset, tiny_models):
     err = one_line_error(capsys, ["evaluate", "--data", str(tiny_dataset), "--out", str(report),
                                   "--tz", "gt", "--pose", str(tiny_models["pose"]), "--limit", "2"])

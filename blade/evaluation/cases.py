@@ -20,7 +20,8 @@ def split_records(source, split: str, limit: int | None):
 def make_cases(samples: list[dict], networks, rows) -> list[SampleCase]:
     """Run the networks on a chunk of decoded samples and gather each sample's inputs."""
     before = networks.seconds
-    tz = {"pred": networks.predicted_tz(samples),
+    masks, mask_ious = networks.person_masks(samples)
+    tz = {"pred": networks.predicted_tz(samples, masks),
           "gt": np.array([s["labels"].tz for s in samples], np.float64)}
     meshes = {}
     for mesh, tz_kind in mesh_requests(rows):
@@ -35,5 +36,5 @@ def make_cases(samples: list[dict], networks, rows) -> list[SampleCase]:
             key=sample["key"], tz={k: float(v[i]) for k, v in tz.items()},
             meshes={k: v[i] for k, v in meshes.items()}, K=labels.K, T=np.asarray(labels.T, float),
             joints_rel=gt_joints, vertices_rel=gt_vertices, seg=np.asarray(sample["seg"]),
-            network_seconds=share))
+            solver_mask=masks[i], mask_iou=mask_ious[i], network_seconds=share))
     return cases

@@ -2,7 +2,9 @@
 
 Sources: ``--tz`` is a F^Tz checkpoint, ``gt`` or ``noisy:S`` (Tz_gt (1 + S e), e ~ N(0, 1) seeded
 by the sample index, at least 5 cm); ``--pose`` a F^pose checkpoint (control or finetuned) or
-``gt``; ``--base-pose`` optionally the unconditioned base network. Every network runs in eval
+``gt``; ``--base-pose`` optionally the unconditioned base network; ``--mask`` the person mask
+that F^Tz crops and the solver fits: ``gt`` (the rendered mask) or ``mediapipe`` (MediaPipe's
+segmentation of the RGB, as on photos, :mod:`blade.wild.person_mask`). Every network runs in eval
 mode on the CPU (or ``device``), one sample at a time: kernels differ with the batch size in
 the last float32 bits, and a resumed evaluation must score exactly as an uninterrupted one.
 """
@@ -13,30 +15,13 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torch.utils.data import default_collate
 
 from bedlamcc.errors import CheckpointError, ConfigError
+from blade.metrics import mask_iou_percent
+from blade.tz_source import TzPredictor, index_noise, noisy_tz, parse_tz_source
 
-MIN_NOISY_TZ = 0.05
-"""Metres: a noisy Tz never goes below this."""
-
-
-def parse_tz_spec(text: str) -> tuple[str, float | Path | None]:
-    """``gt`` | ``noisy:S`` (S >= 0, finite) | a checkpoint path, checked here (ConfigError)."""
-    if text == "gt":
-        return "gt", None
-    if text.startswith("noisy:"):
-        try:
-            sigma = float(text.split(":", 1)[1])
-        except ValueError:
-            sigma = float("nan")
-        if not np.isfinite(sigma) or sigma < 0:
-            raise ConfigError(f"--tz {text!r}: noisy:S needs a finite S >= 0 (relative noise)")
-        return "noisy", sigma
-    path = Path(text)
-    if not path.is_file():
-        raise ConfigError(f"--tz {text!r} is neither gt, noisy:S nor a checkpoint file")
-    return "checkpoint", path
+MASK_SOURCES = ("gt", "mediapipe")
+"""Where the person mask given to F^Tz and the solver comes from."""
 
 
 def ground_truth_mesh(labels) -> tuple[np.ndarray, np.ndarray]:
@@ -50,20 +35,21 @@ def ground_truth_mesh(labels) -> tuple[np.ndarray, np.ndarray]:
 class Networks:
     """The evaluation's predictors (see the module docstring)."""
 
-    def __init__(self, tz: str, pose: str, base_pose: str | None, body_model, device: str = "cpu"):
+    def __init__(self, tz: str, pose: str, base_pose: str | None, body_model, device: str = "cpu",
+                 mask: str = "gt"):
         from blade.devices import pick_device
 
         self.device = pick_device(device)
-        self.tz_kind, tz_value = parse_tz_spec(tz)
-        self.sigma = tz_value if self.tz_kind == "noisy" else None
-        self.tz_model = self.tz_cfg = None
-        if self.tz_kind == "checkpoint":
-            self.tz_model, self.tz_cfg = _load(tz_value, "tz", None, self.device)
+        self.tz_source = parse_tz_source(tz)
+        self.tz_model = TzPredictor(self.tz_source.path, self.device) if self.tz_source.kind == "checkpoint" else None
         self.pose = self.base = None
         if pose != "gt":
-            self.pose = _load(_existing(pose, "--pose"), "pose", body_model, self.device)
+            self.pose = _load(_existing(pose, "--pose"), body_model, self.device)
         if base_pose is not None:
-            self.base = _load(_existing(base_pose, "--base-pose"), "pose", body_model, self.device)
+            self.base = _load(_existing(base_pose, "--base-pose"), body_model, self.device)
+        if mask not in MASK_SOURCES:
+            raise ConfigError(f"--mask {mask!r}: use one of {', '.join(MASK_SOURCES)}")
+        self.mask_source, self._segmenter = mask, None
         self.body_model = body_model
         self.seconds = 0.0
 
@@ -71,23 +57,31 @@ class Networks:
     def has_pose_network(self) -> bool:
         return self.pose is not None
 
-    def predicted_tz(self, samples: list[dict]) -> np.ndarray:
-        """(B,) Tz in metres from the ``--tz`` source."""
+    def person_masks(self, samples: list[dict]) -> tuple[list[np.ndarray], list[float]]:
+        """(H, W) bool person masks of the ``--mask`` source and their IoU with the GT mask
+        (percent). Where MediaPipe finds no person the GT mask is used instead and the IoU is 0,
+        so no sample is dropped and the miss is counted. MediaPipe's time is network time."""
+        gt = [np.asarray(s["seg"]) > 0 for s in samples]
+        if self.mask_source == "gt":
+            return gt, [100.0] * len(samples)
+        if self._segmenter is None:
+            from blade.wild.person_mask import MediaPipeSegmenter
+
+            self._segmenter = MediaPipeSegmenter()
+        found = self._timed(lambda: [self._segmenter(np.asarray(s["rgb"])).mask for s in samples])
+        ious = [mask_iou_percent(m, g).item() if m.any() else 0.0 for m, g in zip(found, gt)]
+        return [m if m.any() else g for m, g in zip(found, gt)], ious
+
+    def predicted_tz(self, samples: list[dict], masks: list[np.ndarray] | None = None) -> np.ndarray:
+        """(B,) Tz in metres from the ``--tz`` source; F^Tz crops the box of ``masks`` (default:
+        the GT masks)."""
         gt = np.array([s["labels"].tz for s in samples], np.float64)
-        if self.tz_kind == "gt":
+        if self.tz_source.kind == "gt":
             return gt
-        if self.tz_kind == "noisy":
-            noise = np.array([np.random.default_rng([7, int(s["labels"].index)]).standard_normal()
-                              for s in samples])
-            return np.maximum(MIN_NOISY_TZ, gt * (1.0 + self.sigma * noise))
-        from blade.data import make_example
-        from blade.tasks.tz import TZ
-
-        def run():
-            return np.array([TZ.predict(self.tz_model, default_collate([make_example(s, self.tz_cfg.data, None)]),
-                                        self.device).item() for s in samples])
-
-        return self._timed(run)
+        if self.tz_source.kind == "noisy":
+            return noisy_tz(gt, self.tz_source.sigma, [index_noise(7, s["labels"].index) for s in samples])
+        masks = masks if masks is not None else [np.asarray(s["seg"]) > 0 for s in samples]
+        return self._timed(lambda: np.array([self.tz_model.crop_tz(s["rgb"], m) for s, m in zip(samples, masks)]))
 
     def meshes(self, samples: list[dict], kind: str, tz: np.ndarray):
         """[(vertices (V, 3), joints (22, 3))] pelvis-relative in camera axes (m) for mesh
@@ -124,20 +118,14 @@ def _existing(text: str, option: str) -> Path:
     return path
 
 
-def _load(path: Path, task_name: str, body_model, device):
-    """(model in eval mode on ``device``, its config) of a checkpoint of ``task_name``."""
+def _load(path: Path, body_model, device):
+    """(pose model in eval mode on ``device``, its config), checked to predict ``body_model``."""
     from blade.checkpoint import load_trained_model
-    from blade.tasks import get_task
+    from blade.tasks.pose import PoseTask
 
-    task = get_task(task_name)
-    if task_name == "pose":
-        from blade.tasks.pose import PoseTask
-
-        task = PoseTask(body_model)
-    model, cfg = load_trained_model(path, task)
-    if task_name == "pose":
-        wanted = getattr(cfg.model, "body_model", None)
-        if wanted is not None and wanted != body_model.name:
-            raise CheckpointError(f"{path} predicts {wanted} bodies but the dataset was rendered "
-                                  f"with {body_model.name}")
+    model, cfg = load_trained_model(path, PoseTask(body_model))
+    wanted = cfg.model.body_model
+    if wanted is not None and wanted != body_model.name:
+        raise CheckpointError(f"{path} predicts {wanted} bodies but the dataset was rendered "
+                              f"with {body_model.name}")
     return model.eval().to(device), cfg

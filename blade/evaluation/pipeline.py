@@ -36,11 +36,12 @@ class EvaluationRun:
     pose: str
     base_pose: str | None
     limit: int | None
+    mask: str = "gt"
 
     def record(self, rows) -> dict:
         return {"data": str(Path(self.data).resolve()), "split": self.split, "tz": self.tz,
                 "pose": self.pose, "base_pose": self.base_pose, "limit": self.limit,
-                "rows": [r.as_dict() for r in rows]}
+                "mask": self.mask, "rows": [r.as_dict() for r in rows]}
 
 
 def open_results(out: Path, record: dict) -> set[str]:
@@ -88,7 +89,7 @@ def read_results(out: Path) -> list[dict]:
 
 def evaluate(data_dir: str | Path, out: str | Path, *, split: str = "test", tz: str, pose: str,
              base_pose: str | None = None, limit: int | None = None, workers: int = 1,
-             chunk: int = 16, device: str = "cpu", show_progress: bool = True) -> Path:
+             chunk: int = 16, device: str = "cpu", mask: str = "gt", show_progress: bool = True) -> Path:
     """Score every row on ``split`` of ``data_dir`` into ``out`` and write the report there;
     returns ``out``. Resumes a partial run of the same arguments."""
     from bedlamcc.bodies import make_body_model
@@ -105,9 +106,9 @@ def evaluate(data_dir: str | Path, out: str | Path, *, split: str = "test", tz: 
         raise DatasetError(f"{data_dir} has no {split!r} samples (splits: {manifest['splits']})")
     topology = load_topology(Path(data_dir))
     body_model = make_body_model(DatasetConfig.model_validate(manifest["config"]).body)
-    networks = Networks(tz, pose, base_pose, body_model, device)
+    networks = Networks(tz, pose, base_pose, body_model, device, mask)
     rows = table_rows(has_base=base_pose is not None)
-    run = EvaluationRun(str(data_dir), split, tz, pose, base_pose, limit)
+    run = EvaluationRun(str(data_dir), split, tz, pose, base_pose, limit, mask)
     done = open_results(out, run.record(rows))
     pending = (r for r in split_records(source, split, limit) if r["__key__"] not in done)
     bar = tqdm(total=total, initial=len(done), desc=f"evaluate {split}", unit="image",

@@ -56,7 +56,7 @@ def summarize(rows: list[dict]) -> dict:
 
 def _stats(rows: list[dict]) -> dict:
     stats = {"n": len(rows)}
-    for metric in METRIC_NAMES:
+    for metric in METRIC_NAMES + ("mask_IoU",):
         values = np.array([r[metric] for r in rows], np.float64)
         stats[metric] = {"mean": float(values.mean()), "median": float(np.median(values))}
     return stats
@@ -106,7 +106,23 @@ def markdown(summary: dict, run: dict, n_samples: int) -> str:
              paper_table(), "## Per depth band (GT Tz), means\n"]
     for metric in ("E_1/Tz", "E_f", "PA-MPJPE", "mIoU"):
         parts += [f"### {metric} ({UNITS[metric]})\n", band_table(summary, metric)]
+    if run.get("mask", "gt") != "gt":
+        parts += [f"## Person masks from {run['mask']}\n",
+                  "F^Tz crops and the solver fits these masks; mIoU above is still against the "
+                  "rendered (GT) mask. Their own IoU against the GT mask (percent; an image where "
+                  "no person was found counts 0 and is scored with the rendered mask):\n",
+                  mask_table(summary)]
     return "\n".join(parts)
+
+
+def mask_table(summary: dict) -> str:
+    """The solver's person mask against the GT mask (one per sample, the same for every
+    method): mean and median, overall and per band."""
+    stats = next(iter(summary.values()))
+    groups = ["all"] + [f"{low:g}-{high:g} m" for low, high in DEPTH_BANDS]
+    rows = [[statistic] + [stats[g]["mask_IoU"][statistic] if g in stats else None for g in groups]
+            for statistic in ("mean", "median")]
+    return markdown_table([""] + [f"{g} (n={stats[g]['n'] if g in stats else 0})" for g in groups], rows)
 
 
 def csv_rows(summary: dict):

@@ -9,8 +9,10 @@ pelvis-relative in camera axes (metres), as :class:`blade.body_layer.BodyLayer` 
 Metrics per sample (:func:`score`): E_Tz = |T_z - Tz_gt| (m), E_1/Tz = |1/T_z - 1/Tz_gt| (1/m),
 E_Txy = ||T_xy - T_xy_gt|| (m), E_f = |f - f_gt| / f_gt (percent), MPJPE and PA-MPJPE over the 22
 joints (pelvis-relative; Procrustes per sample; mm), PVE over all vertices (pelvis-relative,
-mm), mIoU (person mask, percent) and P-mIoU (the 24 body parts pooled per sample, percent), and
-``seconds``: the camera's own time plus this sample's share of the network time.
+mm), mIoU (the placed mesh's silhouette against the GT person mask, percent) and P-mIoU (the 24
+body parts pooled per sample, percent), ``seconds``: the camera's own time plus this sample's
+share of the network time, and ``mask_IoU``: the person mask F^Tz and the solver were given
+against the GT mask (percent; 100 unless the masks come from MediaPipe, 0 where it found none).
 """
 from __future__ import annotations
 
@@ -20,8 +22,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from bedlamcc.raster import rasterize_parts
-from blade.metrics import (depth_error, focal_error, inverse_depth_error, mpjpe, pa_mpjpe,
-                           part_iou, pve, translation_xy_error)
+from blade.metrics import (depth_error, focal_error, inverse_depth_error, mask_iou_percent, mpjpe,
+                           pa_mpjpe, part_iou, pve, translation_xy_error)
 
 METRIC_NAMES = ("E_Tz", "E_1/Tz", "E_Txy", "E_f", "PA-MPJPE", "MPJPE", "PVE", "mIoU", "P-mIoU",
                 "seconds")
@@ -80,6 +82,8 @@ class SampleCase:
     joints_rel: np.ndarray
     vertices_rel: np.ndarray
     seg: np.ndarray
+    solver_mask: np.ndarray
+    mask_iou: float = 100.0
     network_seconds: float = 0.0
 
 
@@ -89,7 +93,7 @@ def place(case: SampleCase, row: Row, faces: np.ndarray):
 
     vertices, _ = case.meshes[(row.mesh, row.tz if row.mesh != "gt" else "-")]
     start = time.perf_counter()
-    solution = METHODS[row.camera](vertices, faces, case.seg > 0, case.tz[row.tz])
+    solution = METHODS[row.camera](vertices, faces, case.solver_mask, case.tz[row.tz])
     return solution, time.perf_counter() - start
 
 
@@ -111,9 +115,10 @@ def score(case: SampleCase, row: Row, faces: np.ndarray, vertex_part: np.ndarray
         "PA-MPJPE": pa_mpjpe(joints[None], case.joints_rel[None]).item(),
         "MPJPE": mpjpe(joints[None], case.joints_rel[None]).item(),
         "PVE": pve(vertices[None], case.vertices_rel[None], zero, zero).item(),
-        "mIoU": float(solution.iou),
+        "mIoU": mask_iou_percent(parts > 0, case.seg > 0).item(),
         "P-mIoU": part_iou(parts[None], case.seg[None]).item(),
         "seconds": seconds + case.network_seconds,
+        "mask_IoU": case.mask_iou,
     }
 
 
