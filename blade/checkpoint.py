@@ -7,7 +7,8 @@ Files hold only tensors and plain Python values and are read with ``weights_only
 Contents (format version 2, docs/CONTRACTS.md): ``format_version``, ``task`` ("tz", "pose"),
 ``step``, ``model``, ``optimizer``, ``scheduler``, ``config``, ``rng`` (one state per rank),
 ``world_size``. Version 1 files (no ``format_version`` / ``task``) are F^Tz checkpoints. Model
-files written by ``blade export`` (:mod:`blade.export`: weights only, fp16 or int8, with
+files written by ``blade export`` (:mod:`blade.export`: weights only, fp16 or int8 by
+:mod:`blade.weights`, with
 ``provenance``) load the same way, widened to float32.
 Anything unusable raises ``CheckpointError`` naming the file.
 """
@@ -24,6 +25,7 @@ import torch
 
 from bedlamcc.atomic import atomic_open
 from bedlamcc.errors import CheckpointError
+from blade.weights import expand_weights
 
 if TYPE_CHECKING:
     from torch import nn
@@ -93,8 +95,6 @@ def load_checkpoint(path: str | Path, task: str | None = None) -> dict:
     theirs = state.setdefault("task", LEGACY_TASK)
     if task is not None and theirs != task:
         raise CheckpointError(f"{path} is a {theirs!r} checkpoint, but this command needs a {task!r} checkpoint")
-    from blade.export import expand_weights
-
     return expand_weights(state)
 
 

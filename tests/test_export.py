@@ -7,7 +7,7 @@ import torch
 
 from blade.checkpoint import load_checkpoint, load_trained_model
 from blade.cli import main as blade_main
-from blade.export import SCALES_KEY, compact_weights, expand_weights, quantize_int8
+from blade.weights import compact_weights, expand_weights, quantize_int8, SCALES_KEY
 from blade.tasks.tz import TZ
 from tests.helpers import requires_bpy
 

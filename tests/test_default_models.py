@@ -1,0 +1,96 @@
+"""The default F^Tz and F^pose shipped in ``blade/models/default``: small, documented, better
+than the constant baselines on their recorded test split, still predicting what they recorded
+on freshly rendered samples, and good enough on a real photograph (scikit-image's astronaut).
+
+Tolerances for the re-rendered samples: renders are byte-identical on one machine, but another
+CPU may change Cycles' last bits, so Tz may move by 3 % + 1 cm and MPJPE / PA-MPJPE by 3 mm."""
+import json
+
+import numpy as np
+import pytest
+
+from blade.export import read_provenance
+from blade.models.default import DEFAULT_DIR, default_checkpoint
+from tests.helpers import requires_bpy
+
+MAX_BYTES = 5_000_000
+TASKS = ("tz", "pose")
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_each_default_is_small_and_says_where_it_came_from(task):
+    path = default_checkpoint(task)
+    assert path.stat().st_size <= MAX_BYTES
+    record = read_provenance(path)
+    assert record["task"] == task and record["file_bytes"] == path.stat().st_size
+    assert record["command"].startswith(f"blade train-{task}")
+    assert record["training_data"]["name"].startswith("bedlamcc-") and record["training_data"]["seed"] is not None
+    assert record["code_version"] and record["reference"]["samples"]
+    assert (DEFAULT_DIR / "PROVENANCE.md").read_text().count(f"{task}.pt") >= 1
+
+
+def _test_report(task: str) -> dict:
+    reports = read_provenance(default_checkpoint(task))["reports"]
+    return next(r for r in reports.values() if r.get("split") == "test")
+
+
+def test_the_default_tz_beats_the_constant_on_its_recorded_test_split():
+    report = _test_report("tz")
+    model, constant = report["model"]["all"], report["constant"]["all"]
+    assert model["E_1/Tz"]["mean"] < 0.8 * constant["E_1/Tz"]["mean"]
+    assert model["E_Tz"]["mean"] < constant["E_Tz"]["mean"]
+
+
+def test_the_default_pose_beats_the_mean_body_on_its_recorded_test_split():
+    report = _test_report("pose")
+    model, constant = report["model"]["all"], report["constant"]["all"]
+    for metric in ("MPJPE", "PA-MPJPE", "PVE"):
+        assert model[metric]["mean"] < constant[metric]["mean"], metric
+
+
+@pytest.fixture(scope="module")
+def reference_renders(tmp_path_factory):
+    """The recorded reference samples rendered again from their preset (same seed)."""
+    from bedlamcc.config import load_config
+    from bedlamcc.generate import generate
+
+    records = [read_provenance(default_checkpoint(task))["reference"] for task in TASKS]
+    assert records[0]["data"] == records[1]["data"]
+    name = records[0]["data"]["name"].removeprefix("bedlamcc-")
+    count = max(len(r["samples"]) for r in records)
+    out = tmp_path_factory.mktemp("reference") / name
+    cfg = load_config(name, [f"num_samples={count}"])
+    assert cfg.seed == records[0]["data"]["seed"]
+    generate(cfg, out, workers=1, show_progress=False)
+    return out
+
+
+@pytest.mark.render
+@requires_bpy
+@pytest.mark.parametrize("task", TASKS)
+def test_the_defaults_still_predict_what_they_recorded(reference_renders, task):
+    from blade.model_check import reference_predictions
+
+    recorded = read_provenance(default_checkpoint(task))["reference"]["samples"]
+    now = reference_predictions(default_checkpoint(task), task, reference_renders, len(recorded))
+    assert [r["key"] for r in now] == [r["key"] for r in recorded]
+    for old, new in zip(recorded, now):
+        if task == "tz":
+            assert new["tz"] == pytest.approx(old["tz"], rel=0.03, abs=0.01), old["key"]
+        else:
+            for metric in ("MPJPE", "PA-MPJPE"):
+                assert new[metric] == pytest.approx(old[metric], abs=3.0), (old["key"], metric)
+
+
+@pytest.mark.render
+@requires_bpy
+def test_the_astronaut_gets_a_plausible_depth_and_a_fitting_silhouette():
+    skimage_data = pytest.importorskip("skimage.data")
+    pytest.importorskip("mediapipe")
+    from blade import Predictor
+
+    result = Predictor().predict(skimage_data.astronaut(), name="astronaut")
+    assert 0.3 <= result.tz <= 3.0, result.tz
+    assert result.mask_iou_percent >= 80, result.mask_iou_percent
+    assert np.isfinite(result.vertices_cam).all() and result.f_px > 0
+    json.dumps(result.to_json())
