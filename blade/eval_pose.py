@@ -9,8 +9,10 @@ split's targets. The control stage is given Tz from ``tz_source`` (default: its 
 ``shuffle_tz`` gives each sample the Tz of the next sample in its batch instead (the last
 gets the first's), the ablation that asks whether the model uses Tz at all.
 
-Writes ``pose_eval.json``, ``pose_eval.md`` and ``pose_predictions.csv`` (per sample: key, Tz,
-MPJPE, PA-MPJPE, PVE) to ``RUN/eval-pose/{split}-step_N`` by default.
+Writes ``pose_eval.json``, ``pose_eval.md``, ``pose_predictions.csv`` (per sample: key, Tz, the
+Tz given, MPJPE, PA-MPJPE, PVE), ``pose_vs_tz.png`` and ``pose_overlays.png`` (best, median and
+worst samples: label mesh and predicted mesh, both with the label camera;
+:mod:`blade.pose_figures`) to ``RUN/eval-pose/{split}-step_N`` by default.
 """
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ from blade.checkpoint import load_trained_model
 from blade.data import SampleSource, ShardSource, make_loader
 from blade.eval_tz import band_masks
 from blade.metrics import mpjpe, pa_mpjpe, pve
+from blade.pose_figures import errors_vs_tz_figure, mesh_overlay_figure, pick_tiles
 from blade.pose_config import PoseLossConfig, PoseTrainConfig
 from blade.report import ReportWriter, default_report_dir, model_vs_constant_table
 from blade.tasks.pose import PoseTask
@@ -83,12 +86,14 @@ def band_table(errors: dict[str, np.ndarray], tz_gt: np.ndarray) -> dict[str, di
 @torch.no_grad()
 def predict_errors(model, task: PoseTask, source: SampleSource, split: str, cfg: PoseTrainConfig,
                    constant: tuple[torch.Tensor, torch.Tensor], device: torch.device, workers: int,
-                   limit: int | None, shuffle_tz: bool = False) -> tuple[list[str], np.ndarray, dict, dict]:
-    """(keys, Tz_gt, model errors, constant errors) per sample of ``split`` (mm)."""
+                   limit: int | None, shuffle_tz: bool = False
+                   ) -> tuple[list[str], np.ndarray, np.ndarray, dict, dict]:
+    """(keys, Tz_gt (m), Tz given (m), model errors, constant errors (mm)) per sample of ``split``."""
     model.eval().to(device)
     layer = task.body_layer(device)
     const_vertices, const_joints = layer(constant[0][None].to(device), constant[1][None].to(device))
-    keys, tz, model_err, const_err = [], [], {m: [] for m in METRICS}, {m: [] for m in METRICS}
+    keys, tz, given = [], [], []
+    model_err, const_err = {m: [] for m in METRICS}, {m: [] for m in METRICS}
     for batch in _batches(task, source, split, cfg, workers, limit):
         if shuffle_tz:
             batch = {**batch, "tz_input": torch.roll(batch["tz_input"], -1)}
@@ -102,11 +107,44 @@ def predict_errors(model, task: PoseTask, source: SampleSource, split: str, cfg:
                 errors[name].append(value.numpy())
         keys += list(batch["key"])
         tz.append(batch["tz"].double().numpy())
+        given.append(batch["tz_input"].double().numpy())
     if not keys:
         raise DatasetError(f"no {split!r} samples to evaluate")
     n = len(keys) if limit is None else min(limit, len(keys))
     stack = lambda errs: {m: np.concatenate(v)[:n] for m, v in errs.items()}  # noqa: E731
-    return keys[:n], np.concatenate(tz)[:n], stack(model_err), stack(const_err)
+    return keys[:n], np.concatenate(tz)[:n], np.concatenate(given)[:n], stack(model_err), stack(const_err)
+
+
+@torch.no_grad()
+def overlay_tiles(model, task: PoseTask, source: SampleSource, split: str, cfg: PoseTrainConfig,
+                  device: torch.device, keys: list[str], tz_given: np.ndarray, errors: dict) -> list[dict]:
+    """The picked samples (:func:`blade.pose_figures.pick_tiles` by PA-MPJPE) with their label
+    and predicted meshes, the prediction given the same Tz as in the evaluation."""
+    from torch.utils.data import default_collate
+
+    picked = pick_tiles(keys, errors["PA-MPJPE"])
+    index = {key: i for i, key in enumerate(keys)}
+    wanted = {key for _, key in picked}
+    stream = task.make_stream(source, split, cfg, train=False)
+    samples = {}
+    for unit in source.units(split):
+        for record in source.records(unit):  # raw shard records carry "__key__", decoded ones "key"
+            key = record.get("__key__", record.get("key"))
+            if key in wanted and source.split_of(record) == split:
+                samples[key] = source.decode(record)
+    tiles = []
+    for label, key in picked:
+        sample, i = samples[key], index[key]
+        example = default_collate([stream.example(sample, None)])
+        example["tz_input"] = torch.tensor([tz_given[i]], dtype=torch.float32)
+        out = task.forward(model, example, device)
+        labels = sample["labels"]
+        tiles.append({"label": label, "key": key, "rgb": np.asarray(sample["rgb"]),
+                      "K": np.asarray(labels.K, np.float64), "T": np.asarray(labels.T, np.float64),
+                      "gt": (example["vertices"][0].double().numpy(), example["joints"][0].double().numpy()),
+                      "pred": (out["vertices"][0].double().cpu().numpy(), out["joints"][0].double().cpu().numpy()),
+                      "errors": {m: float(errors[m][i]) for m in METRICS}})
+    return tiles
 
 
 def _tz_label(cfg: PoseTrainConfig, shuffle_tz: bool) -> str:
@@ -145,8 +183,8 @@ def eval_pose(checkpoint: str | Path, data_dir: str | Path | None, split: str = 
     use_cuda = device == "cuda" or (device == "auto" and torch.cuda.is_available())
     target = torch.device("cuda" if use_cuda else "cpu")
     constant = mean_body(task, source, cfg, num_workers)
-    keys, tz_gt, model_err, const_err = predict_errors(model, task, source, split, cfg, constant,
-                                                       target, num_workers, limit, shuffle_tz)
+    keys, tz_gt, tz_given, model_err, const_err = predict_errors(model, task, source, split, cfg, constant,
+                                                                 target, num_workers, limit, shuffle_tz)
     report = {"checkpoint": str(checkpoint), "split": split, "stage": cfg.stage,
               "tz_source": _tz_label(cfg, shuffle_tz), "num_samples": len(keys),
               "model": band_table(model_err, tz_gt), "constant": band_table(const_err, tz_gt)}
@@ -154,7 +192,10 @@ def eval_pose(checkpoint: str | Path, data_dir: str | Path | None, split: str = 
     writer = ReportWriter(out)
     writer.json("pose_eval.json", report)
     writer.markdown("pose_eval.md", markdown(report))
-    writer.csv("pose_predictions.csv", ["key", "tz_gt", *METRICS],
-               zip(keys, tz_gt, *(model_err[m] for m in METRICS)))
+    writer.csv("pose_predictions.csv", ["key", "tz_gt", "tz_given", *METRICS],
+               zip(keys, tz_gt, tz_given, *(model_err[m] for m in METRICS)))
+    writer.figure("pose_vs_tz.png", errors_vs_tz_figure(tz_gt, model_err, const_err))
+    tiles = overlay_tiles(model, task, source, split, cfg, target, keys, tz_given, model_err)
+    writer.figure("pose_overlays.png", mesh_overlay_figure(tiles, body_model.faces))
     report["out_dir"] = str(out)
     return report

@@ -59,6 +59,13 @@ def test_base_then_control_then_finetune(smplx_model, source, tmp_path):
     net, _ = load_trained_model(control.checkpoint, PoseTask())
     for name, value in model.state_dict().items():  # the frozen base is the base checkpoint's
         assert torch.equal(net.base.state_dict()[name], value)
+    from blade.eval_pose import eval_pose
+
+    given = [eval_pose(control.checkpoint, None, "train", tmp_path / f"eval-{shuffle}", source=source,
+                       body_model=smplx_model, limit=6, tz_source="gt", shuffle_tz=shuffle)
+             for shuffle in (False, True)]
+    assert given[1]["tz_source"] == "gt, shuffled across the batch"
+    assert given[0]["model"]["all"]["MPJPE"] != given[1]["model"]["all"]["MPJPE"]  # the model reads Tz
     finetune = train_pose("pose-tiny", None, tmp_path / "finetune",
                           ["stage=finetune", f"base_checkpoint={base.checkpoint}"],
                           source=source, body_model=smplx_model)
@@ -111,7 +118,12 @@ def test_eval_pose_reports_bands_against_the_mean_body(smplx_model, source, tmp_
     assert report["num_samples"] == 5 and report["model"]["all"]["n"] == 5
     for who in ("model", "constant"):
         assert all(report[who]["all"][m]["mean"] > 0 for m in ("MPJPE", "PA-MPJPE", "PVE"))
-    text = (tmp_path / "base" / "eval-pose" / "train-step_00000002-first5" / "pose_eval.md").read_text()
-    assert "PA-MPJPE" in text
+    folder = tmp_path / "base" / "eval-pose" / "train-step_00000002-first5"
+    assert "PA-MPJPE" in (folder / "pose_eval.md").read_text()
+    for picture in ("pose_vs_tz.png", "pose_overlays.png"):
+        assert (folder / picture).stat().st_size > 5_000, picture
+    shuffled = eval_pose(base.checkpoint, None, "train", tmp_path / "shuffled", source=source,
+                         body_model=smplx_model, limit=5, shuffle_tz=True)
+    assert shuffled["model"] == report["model"]  # a base network ignores Tz: shuffling changes nothing
     with pytest.raises(DatasetError, match="trained on body model 'smplx'"):
         eval_pose(base.checkpoint, None, "train", source=source, body_model=SimpleNamespace(name="anny"))
