@@ -222,10 +222,17 @@ def photometric_augment(image: torch.Tensor, cfg: AugmentConfig, gen: torch.Gene
 # --- examples and the stream -------------------------------------------------------------------
 
 def make_example(sample: dict, cfg: DataConfig, gen: torch.Generator | None) -> dict:
-    """One training/eval example: image (3, S, S) in [0, 1], tz (m), f_px, K (3, 3), box (x0, y0, side)."""
+    """One training/eval example: image (3, S, S) in [0, 1], tz (m), f_px, K (3, 3), box (x0, y0, side).
+
+    With a generator (training), ``cfg.crop_jitter`` and ``cfg.augment`` apply when enabled."""
+    jitter = cfg.crop_jitter if gen is not None and cfg.crop_jitter.enabled else None
     box = person_box(sample["seg"], cfg.bbox_scale)
+    if jitter is not None:
+        box = jittered_box(box, person_box(sample["seg"], 1.0).side, jitter, gen)
     image = crop_resize(sample["rgb"], box, cfg.crop_size)
-    if gen is not None:
+    if jitter is not None and _uniform(gen, 0, 1) < jitter.flip:
+        image = torch.flip(image, dims=[-1])
+    if gen is not None and cfg.augment.enabled:
         image = photometric_augment(image, cfg.augment, gen)
     labels = sample["labels"]
     return {"key": sample["key"], "image": image,
@@ -233,6 +240,15 @@ def make_example(sample: dict, cfg: DataConfig, gen: torch.Generator | None) -> 
             "f_px": torch.tensor(labels.camera.f_px, dtype=torch.float32),
             "K": torch.tensor(labels.camera.K, dtype=torch.float32),
             "box": torch.tensor([box.x0, box.y0, box.side], dtype=torch.float32)}
+
+
+def jittered_box(box: CropBox, mask_side: int, jitter, gen: torch.Generator) -> CropBox:
+    """``box`` scaled by ``1 + U(-jitter.scale, jitter.scale)`` about its centre (never smaller
+    than ``mask_side``) and moved by ``U(-jitter.shift, jitter.shift)`` sides in x and y."""
+    side = max(mask_side, round(box.side * (1.0 + _uniform(gen, -jitter.scale, jitter.scale))))
+    cx = box.x0 + box.side / 2 + _uniform(gen, -jitter.shift, jitter.shift) * side
+    cy = box.y0 + box.side / 2 + _uniform(gen, -jitter.shift, jitter.shift) * side
+    return CropBox(math.floor(cx - side / 2 + 0.5), math.floor(cy - side / 2 + 0.5), side)
 
 
 def mix_seed(*values: int) -> int:
@@ -323,13 +339,14 @@ class ExampleStream(IterableDataset):
 
 
 class TzStream(ExampleStream):
-    """F^Tz batches: ``make_example`` person crops, photometric jitter when ``cfg.augment.enabled``."""
+    """F^Tz batches: ``make_example`` person crops, jittered when ``cfg.crop_jitter`` or
+    ``cfg.augment`` is enabled."""
 
     cfg: DataConfig
 
     @property
     def augments(self) -> bool:
-        return self.cfg.augment.enabled
+        return self.cfg.augment.enabled or self.cfg.crop_jitter.enabled
 
     def example(self, sample: dict, gen: torch.Generator | None) -> dict:
         return make_example(sample, self.cfg, gen)

@@ -81,12 +81,24 @@ class AugmentConfig(Strict):
     noise_std: float = Field(0.02, ge=0)
 
 
+class CropJitterConfig(Strict):
+    """Geometric jitter of training crops, each leaving Tz unchanged: the box side times
+    ``1 + U(-scale, scale)`` (never below the mask box), its centre moved by ``U(-shift, shift)``
+    box sides in x and y, and a horizontal mirror with probability ``flip``."""
+
+    enabled: bool = False
+    scale: float = Field(0.1, ge=0, lt=1)
+    shift: float = Field(0.0, ge=0, le=0.5)
+    flip: float = Field(0.5, ge=0, le=1)
+
+
 class DataConfig(LoopDataConfig):
     """Person crops (plus the loading keys of LoopDataConfig: batch size per process, workers, ...)."""
 
     crop_size: int = Field(518, gt=0, description="px, a multiple of the patch size 14")
     bbox_scale: float = Field(1.25, ge=1.0, description="square crop side / longer mask-box side")
     augment: AugmentConfig = Field(default_factory=AugmentConfig)
+    crop_jitter: CropJitterConfig = Field(default_factory=CropJitterConfig)
 
     @field_validator("crop_size")
     @classmethod
