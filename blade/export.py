@@ -9,13 +9,13 @@ file itself keeps the part known before the reference predictions.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import subprocess
 from pathlib import Path
 
 from bedlamcc.atomic import atomic_write_json
 from bedlamcc.errors import CheckpointError
+from bedlamcc.shards import file_sha256
 from blade.weights import SCALES_KEY, Precision, compact_weights
 
 KEPT_KEYS = ("format_version", "task", "step", "config")
@@ -34,14 +34,6 @@ def code_version() -> str:
     if described is not None and described.returncode == 0 and described.stdout.strip():
         return f"{package_version()} (git {described.stdout.strip()})"
     return package_version()
-
-
-def file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def export_model(checkpoint: str | Path, out: str | Path, precision: Precision = "fp16",

@@ -120,6 +120,22 @@ def test_mediapipe_masks_replace_the_rendered_ones_and_are_scored_against_them(t
     assert json.loads((out / "evaluation.json").read_text())["mask"] == "mediapipe"
 
 
+def test_a_pose_network_of_another_body_model_is_one_line(capsys, tiny_dataset, tiny_models, smplx_model,
+                                                         tmp_path):
+    from blade.data import MemorySource
+    from blade.train_pose import train_pose
+    from tests.helpers import synthetic_body_sample
+
+    source = MemorySource([[synthetic_body_sample(smplx_model, i) for i in range(4)]])
+    smplx_pose = train_pose("pose-tiny", None, tmp_path / "smplx", ["steps=1"], source=source,
+                            body_model=smplx_model).checkpoint
+    capsys.readouterr()  # the training's progress bar
+    err = one_line_error(capsys, ["evaluate", "--data", str(tiny_dataset), "--out", str(tmp_path / "r"),
+                                  "--tz", str(tiny_models["tz"]), "--pose", str(smplx_pose)])
+    assert "predicts smplx bodies" in err and "rendered with anny" in err
+    assert not (tmp_path / "r" / "table.md").exists()  # no partial report presented as complete
+
+
 def test_other_arguments_are_refused_in_the_same_report_folder(capsys, report, tiny_dataset, tiny_models):
     err = one_line_error(capsys, ["evaluate", "--data", str(tiny_dataset), "--out", str(report),
                                   "--tz", "gt", "--pose", str(tiny_models["pose"]), "--limit", "2"])

@@ -12,6 +12,9 @@ renders) into ``--work`` (resumable: a second run re-renders nothing) and writes
     bodies_smplx.png          tools/make_body_grid.py (synthetic SMPL-X-format test humanoid)
     tz_scatter.png            blade eval-tz, only with --tz-checkpoint and --tz-data (the README's
                               comes from the 21-min CPU training run on cpu-study)
+    astronaut_overlay.png     blade predict on scikit-image's astronaut with the shipped default models
+    pose_overlays.png         blade eval-pose (with --pose-checkpoint and --pose-data)
+    pose_vs_tz.png            the same evaluation
 
 PNGs over ``MAX_BYTES`` are re-saved with a 256-colour palette (octree, dithered: smooth
 colour maps stay smooth).
@@ -87,12 +90,37 @@ def tz_figure(checkpoint: Path, data: Path, work: Path, out: Path) -> Path:
     return Path(shutil.copyfile(work / "eval" / "tz_scatter.png", out / "tz_scatter.png"))
 
 
+def astronaut_figure(work: Path, out: Path) -> Path:
+    """``blade predict`` with the shipped defaults on scikit-image's astronaut photograph."""
+    from skimage import data as skimage_data
+
+    from blade.wild.run import predict_photos
+
+    photo = work / "photos" / "astronaut.png"
+    photo.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(skimage_data.astronaut()).save(photo)
+    if predict_photos([str(photo)], work / "predict", tz=None, pose=None, masks=None, device="cpu"):
+        raise SystemExit("blade predict failed on the astronaut")
+    return Path(shutil.copyfile(work / "predict" / "astronaut_overlay.png", out / "astronaut_overlay.png"))
+
+
+def pose_figures(checkpoint: Path, data: Path, work: Path, out: Path) -> list[Path]:
+    """F^pose on the test split of ``data``: its overlays and its errors against Tz."""
+    from blade.eval_pose import eval_pose
+
+    eval_pose(checkpoint, data, "test", work / "eval-pose")
+    return [Path(shutil.copyfile(work / "eval-pose" / name, out / name))
+            for name in ("pose_overlays.png", "pose_vs_tz.png")]
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs/img"), help="where the PNGs go")
     parser.add_argument("--work", type=Path, default=Path("out/figures"), help="renders and reports")
     parser.add_argument("--tz-checkpoint", type=Path, help="F^Tz checkpoint for tz_scatter.png")
     parser.add_argument("--tz-data", type=Path, help="dataset for tz_scatter.png (e.g. out/cpu-study)")
+    parser.add_argument("--pose-checkpoint", type=Path, help="F^pose checkpoint for pose_overlays.png")
+    parser.add_argument("--pose-data", type=Path, help="dataset for pose_overlays.png (e.g. out/cpu-study)")
     args = parser.parse_args(argv)
     import make_body_grid
     import make_render_figure
@@ -105,8 +133,11 @@ def main(argv=None) -> None:
     written.append(camera_figure(data, args.work, args.out))
     make_body_grid.main(["--out", str(args.out)])
     written += [args.out / "bodies_anny.png", args.out / "bodies_smplx.png"]
+    written.append(astronaut_figure(args.work, args.out))
     if args.tz_checkpoint and args.tz_data:
         written.append(tz_figure(args.tz_checkpoint, args.tz_data, args.work, args.out))
+    if args.pose_checkpoint and args.pose_data:
+        written += pose_figures(args.pose_checkpoint, args.pose_data, args.work, args.out)
     for path in written:
         print(f"{path}: {shrink_png(path) / 1000:.0f} KB")
 

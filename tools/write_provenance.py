@@ -1,0 +1,73 @@
+"""Write ``blade/models/default/PROVENANCE.md`` from the ``tz.pt.json`` / ``pose.pt.json``
+records that ``blade export`` left beside the shipped default models.
+
+    .venv/bin/python tools/write_provenance.py [--folder blade/models/default]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from blade.report import markdown_table  # noqa: E402
+
+METRICS = {"tz": ("E_Tz", "E_1/Tz"), "pose": ("MPJPE", "PA-MPJPE", "PVE")}
+UNITS = {"E_Tz": "m", "E_1/Tz": "1/m", "MPJPE": "mm", "PA-MPJPE": "mm", "PVE": "mm"}
+
+HEADER = """# The shipped default models
+
+`blade predict`, `blade.Predictor()` and `make demo`'s evaluation use these when no `--tz` /
+`--pose` is given. **They are demonstrations**: small networks trained from scratch on two CPU
+cores on this project's own synthetic 128 px renders (the CPU presets), not the paper's
+accuracy, which needs a pretrained backbone, the paper's 2 million images and GPUs. Replace
+them with your own checkpoints (`--tz`, `--pose`); reproduce them with the commands below.
+This page is written by `tools/write_provenance.py` from the `*.pt.json` records that
+`blade export` wrote beside each file.
+"""
+
+
+def section(record: dict, name: str) -> str:
+    data = record.get("training_data", {})
+    lines = [f"## `{name}` ({record['task']}, step {record['step']}, {record['precision']}, "
+             f"{record['file_bytes'] / 1e6:.2f} MB)\n",
+             f"- trained with: `{record.get('command', '?')}`",
+             f"- training data: `{data.get('name')}`, seed {data.get('seed')}, "
+             f"{data.get('num_samples')} samples (splits {data.get('splits')}), rendered by bedlamcc "
+             f"{data.get('code_version')}",
+             f"- exported from `{record['source_checkpoint']}` (sha256 `{record['source_sha256'][:16]}…`) "
+             f"by code version `{record['code_version']}`"]
+    reference = record.get("reference")
+    if reference:
+        lines.append(f"- reference predictions: the first {len(reference['samples'])} samples of "
+                     f"`{reference['data']['name']}` (seed {reference['data']['seed']}), checked against "
+                     f"fresh renders by `tests/test_default_models.py`")
+    lines.append("")
+    for title, report in record.get("reports", {}).items():
+        metrics = METRICS[record["task"]]
+        rows = [[who] + [report[key]["all"][m]["mean"] for m in metrics] + [report[key]["all"][m]["median"]
+                                                                            for m in metrics]
+                for who, key in (("model", "model"), ("constant baseline", "constant"))]
+        header = ["", *(f"{m} mean ({UNITS[m]})" for m in metrics), *(f"{m} median" for m in metrics)]
+        lines += [f"Split `{report.get('split')}` ({report.get('num_samples', '?')} samples), `{title}`"
+                  + (f", Tz given: `{report['tz_source']}`" if "tz_source" in report else "") + ":\n",
+                  markdown_table(header, rows)]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--folder", type=Path, default=Path("blade/models/default"))
+    args = parser.parse_args(argv)
+    parts = [HEADER]
+    for name in ("tz.pt", "pose.pt"):
+        record = json.loads((args.folder / f"{name}.json").read_text())
+        parts.append(section(record, name))
+    (args.folder / "PROVENANCE.md").write_text("\n".join(parts))
+    print(f"wrote {args.folder / 'PROVENANCE.md'}")
+
+
+if __name__ == "__main__":
+    main()
