@@ -3,7 +3,8 @@
 generate a small dataset -> verify -> stats -> preview -> train F^Tz and F^pose briefly (to
 show training) -> evaluate F^Tz -> solve cameras on the test split -> the whole pipeline
 (``blade evaluate``) with the shipped default models (``blade/models/default``; the briefly
-trained ones where none are shipped) -> ``report.md`` with pictures and the evaluation's
+trained ones where none are shipped) -> ``blade predict`` on a real photograph (scikit-image's
+astronaut, MediaPipe's person mask) -> ``report.md`` with pictures and the evaluation's
 ``index.html``. Every step resumes: re-running after an interruption skips what is complete
 (shards, checkpoints, scored images).
 
@@ -67,7 +68,9 @@ def run_demo(out: Path, train_steps: int, camera_samples: int, pose_steps: int =
     step(f"the whole pipeline on {eval_samples} test images ({models['which']} models)")
     evaluate(data, out / "evaluate", split="test", tz=str(models["tz"]), pose=str(models["pose"]),
              limit=eval_samples)
-    path = write_summary(out, report, models["which"])
+    step("a real photograph: blade predict on scikit-image's astronaut")
+    photo_note = predict_astronaut(out / "predict", models)
+    path = write_summary(out, report, models["which"], photo_note)
     print(f"\nreport: {path}")
     return path
 
@@ -82,7 +85,31 @@ def demo_models(tz_checkpoint: Path, pose_checkpoint: Path) -> dict:
     return {"tz": tz_checkpoint, "pose": pose_checkpoint, "which": "the briefly trained demo"}
 
 
-def write_summary(out: Path, verify_report, which_models: str = "") -> Path:
+def predict_astronaut(out: Path, models: dict) -> str:
+    """``blade predict`` on the astronaut photo; the report's paragraph (or why it was skipped)."""
+    try:
+        from PIL import Image
+        from skimage import data as skimage_data
+
+        from blade.wild.person_mask import MediaPipeSegmenter  # noqa: F401  (the wild extra)
+    except ImportError as missing:
+        return f"Skipped: {missing.name} is not installed (`pip install '.[wild,dev]'`)."
+    from blade.wild.run import predict_photos
+
+    out.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(skimage_data.astronaut()).save(out / "astronaut.png")
+    code = predict_photos([str(out / "astronaut.png")], out, tz=str(models["tz"]), pose=str(models["pose"]))
+    if code:
+        return "blade predict failed on the astronaut (see the console)."
+    import json
+
+    result = json.loads((out / "astronaut.json").read_text())
+    return (f"Tz {result['tz']:.2f} m, f {result['f_px']:.0f} px, solved silhouette IoU "
+            f"{result['mask_iou_percent']:.1f} % against MediaPipe's mask.\n\n"
+            "![astronaut](predict/astronaut_overlay.png)")
+
+
+def write_summary(out: Path, verify_report, which_models: str = "", photo_note: str = "") -> Path:
     """report.md: links and pictures of every step."""
     camera_md = demote_headings((out / "camera" / "camera_report.md").read_text(), 2)
     tz_md = demote_headings((out / "eval_tz" / "tz_eval.md").read_text(), 2)
@@ -125,6 +152,10 @@ page with every plot: [evaluate/index.html](evaluate/index.html).
 {evaluate_md}
 
 ![evaluation overlays](evaluate/overlays.png)
+
+## A real photograph (`blade predict`)
+
+scikit-image's astronaut with {which_models} models: {photo_note}
 """
     return ReportWriter(out).markdown("report.md", text)
 
