@@ -1,4 +1,4 @@
-"""``bedlamcc`` command line: generate, config, verify, stats, preview, merge, scene.
+"""``bedlamcc`` command line: generate, config, verify, stats, preview, images, merge, scene.
 
 Every command reports bad input as one clear line (exit code 2) instead of a traceback.
 """
@@ -108,6 +108,15 @@ def cmd_preview(args) -> int:
     return 0
 
 
+def cmd_images(args) -> int:
+    from bedlamcc.image_export import export_images
+
+    count = export_images(Path(args.dataset), Path(args.out), split=args.split, limit=args.limit,
+                          masks=Path(args.masks) if args.masks else None)
+    print(f"wrote {count} images to {args.out}" + (f" and their person masks to {args.masks}" if args.masks else ""))
+    return 0
+
+
 def cmd_merge(args) -> int:
     from bedlamcc.merge import merge_datasets
 
@@ -177,6 +186,14 @@ def build_parser() -> argparse.ArgumentParser:
     pre.add_argument("--split", default=None, choices=SPLITS, help="only samples of this split (default: all)")
     pre.add_argument("--n", type=positive_int, default=25, help="number of samples")
     pre.set_defaults(func=cmd_preview)
+
+    ima = command("images", "rendered samples as PNG files (and person masks), e.g. for blade predict")
+    ima.add_argument("dataset", help="dataset folder")
+    ima.add_argument("--out", required=True, help="folder for KEY.png")
+    ima.add_argument("--split", default="test", choices=SPLITS, help="which split")
+    ima.add_argument("--limit", type=positive_int, default=None, help="only the first N samples")
+    ima.add_argument("--masks", default=None, metavar="FOLDER", help="also write KEY.png person masks here")
+    ima.set_defaults(func=cmd_images)
 
     mer = command("merge", "aggregate sliced runs into one manifest")
     mer.add_argument("out", help="dataset folder to complete")

@@ -1,6 +1,7 @@
 """``blade predict`` on a real photograph (scikit-image's astronaut) and on bad input, with tiny
 trained networks: the plumbing, the person mask, the files, results in original pixels."""
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -92,3 +93,24 @@ def test_an_image_without_a_person_is_named(capsys, tiny_models, tmp_path):
     code, captured = run_predict(capsys, tmp_path / "grey.png", "--tz", tiny_models["tz"],
                                  "--pose", tiny_models["pose"], "--out", tmp_path / "out")
     assert code == 1 and "grey.png: no person found" in captured.err
+
+
+def test_a_folder_of_rendered_images_with_their_masks(capsys, tiny_dataset, tiny_models, tmp_path):
+    from bedlamcc.cli import main as bedlamcc_main
+    from bedlamcc.shards import iter_samples
+
+    photos, masks = tmp_path / "photos", tmp_path / "masks"
+    assert bedlamcc_main(["images", str(tiny_dataset), "--split", "test", "--out", str(photos),
+                          "--masks", str(masks)]) == 0
+    keys = [s["key"] for s in iter_samples(tiny_dataset, "test")]
+    assert sorted(p.stem for p in photos.glob("*.png")) == sorted(keys) == sorted(p.stem for p in masks.glob("*.png"))
+    first = next(iter_samples(tiny_dataset, "test"))
+    assert np.array_equal(np.asarray(Image.open(photos / f"{first['key']}.png")), first["rgb"])
+    capsys.readouterr()
+    code, captured = run_predict(capsys, photos, "--mask", masks, "--tz", tiny_models["tz"], "--pose",
+                                 tiny_models["pose"], "--out", tmp_path / "out")
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert sorted(summary["done"] + [Path(f["image"]).stem for f in summary["failed"]]) == sorted(keys), summary
+    assert summary["done"] and code == (1 if summary["failed"] else 0)
+    for name in summary["done"]:
+        assert (tmp_path / "out" / f"{name}_overlay.png").is_file() and (tmp_path / "out" / f"{name}.ply").is_file()
