@@ -60,9 +60,11 @@ def _batches(task: PoseTask, source: SampleSource, split: str, cfg: PoseTrainCon
 
 def mean_body(task: PoseTask, source: SampleSource, cfg: PoseTrainConfig, workers: int
               ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Mean shape (D,) and per-joint chordal mean rotation (22, 3, 3) of the train split."""
+    """Mean shape (D,) and per-joint chordal mean rotation (22, 3, 3) of the train split
+    (targets only: no F^Tz runs on the train split for it)."""
     shapes, rotation_sum, count = [], torch.zeros(22, 3, 3, dtype=torch.float64), 0
-    for batch in _batches(task, source, cfg.data.train_split, cfg, workers, None):
+    targets_only = cfg.model_copy(update={"tz_source": "gt"})
+    for batch in _batches(task, source, cfg.data.train_split, targets_only, workers, None):
         shapes.append(batch["shape"].double())
         rotation_sum += batch["rotations"].double().sum(0)
         count += len(batch["shape"])
