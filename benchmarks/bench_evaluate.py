@@ -3,7 +3,8 @@ person mask) against the camera solver and the scoring.
 
     python -m benchmarks.bench_evaluate [--images 6] [--quick]
 
-Renders the first ``--images`` samples of the ``cpu-study`` preset (128 px) once into
+Scoring a row is timed as (score, which places the mesh again) minus (placing alone), averaged
+over every row. Renders the first ``--images`` samples of the ``cpu-study`` preset (128 px) once into
 ``out/bench/evaluate-data`` and runs the shipped default models on them
 (``blade/models/default``), one image at a time as ``blade evaluate`` does, after one warm-up
 image. Prints seconds per image for each part, the BLADE solver's share of a whole row set, and
@@ -50,11 +51,12 @@ def measure(samples: list[dict], body_model, faces, vertex_part) -> dict[str, li
         _, t_pose = timed(networks.meshes, [sample], "pose", tz)
         case = make_cases([sample], networks, rows)[0]
         for row in rows:
-            (_, solve_seconds), total = timed(place, case, row, faces)
-            _, scoring = timed(score, case, row, faces, vertex_part)
+            (_, solve_seconds), placing = timed(place, case, row, faces)
+            _, scoring = timed(score, case, row, faces, vertex_part)  # places again, then scores
             key = "BLADE solver" if row.camera == "blade" else "heuristic cameras"
             seconds.setdefault(f"{key} (per row)", []).append(solve_seconds)
-            seconds.setdefault("scoring (per row)", []).append(scoring - solve_seconds)
+            seconds.setdefault("_place", []).append(placing)
+            seconds.setdefault("_score", []).append(scoring)
         seconds.setdefault("F^Tz", []).append(t_tz)
         seconds.setdefault("F^pose + body model", []).append(t_pose)
     return seconds
@@ -93,6 +95,7 @@ def main(argv=None) -> None:
     n_blade = sum(r.camera == "blade" for r in rows)
     print(f"blade evaluate, {count} images of 128 px (cpu-study), shipped default models, "
           f"{len(rows)} rows ({n_blade} with the BLADE solver):")
+    seconds["scoring (per row)"] = [max(0.0, np.mean(seconds.pop("_score")) - np.mean(seconds.pop("_place")))]
     for name, values in seconds.items():
         print(f"  {name:28s} {np.mean(values):.4f} s (median {np.median(values):.4f})")
     if mediapipe:
