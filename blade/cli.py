@@ -157,14 +157,10 @@ def add_solve_camera_args(parser: argparse.ArgumentParser) -> None:
 
 def tz_source_of(text: str):
     """'gt', 'noisy:S' or a F^Tz checkpoint path turned into the solver's Tz source."""
-    from blade.tz_source import parse_tz_source
+    from blade.tz_source import TzPredictor, parse_tz_source
 
     source = parse_tz_source(text)
-    if source.kind != "checkpoint":
-        return text
-    from blade.tz_source import TzPredictor
-
-    return TzPredictor(source.path)
+    return TzPredictor(source.path) if source.kind == "checkpoint" else text
 
 
 def _camera_out(args: argparse.Namespace) -> Path:
