@@ -199,6 +199,18 @@ class RenderConfig(Strict):
     threads: int = Field(0, ge=0, le=256, description="Cycles threads per worker; 0 = all")
     restart_every: int = Field(200, ge=1, description="samples per render process lifetime")
     max_bounces: int = Field(4, ge=0, le=64, description="Cycles light bounces")
+    denoise_quality: Literal["high", "balanced", "fast"] = Field(
+        "high", description="OpenImageDenoise quality (with denoise: true)")
+    denoise_prefilter: Literal["none", "fast", "accurate"] = Field(
+        "accurate", description="how OpenImageDenoise cleans its albedo/normal guide passes")
+    denoise_passes: Literal["rgb", "albedo", "albedo_normal"] = Field(
+        "albedo_normal", description="guide passes given to the denoiser besides the image")
+    adaptive_threshold: float = Field(0.0, ge=0.0, le=1.0, description="Cycles adaptive "
+                                      "sampling noise threshold; 0 = off (every pixel gets samples)")
+    adaptive_min_samples: int = Field(0, ge=0, le=4096, description="samples before adaptive "
+                                      "sampling may stop a pixel; 0 = Cycles' own choice")
+    world_map_resolution: int = Field(256, ge=16, le=8192, description="side of the HDRI's "
+                                      "importance map, pixels (rebuilt per sample)")
 
     @field_validator("resolution")
     @classmethod

@@ -5,6 +5,9 @@
   afterwards it loads in about a second.
 - ``smplx_model_file``: a synthetic SMPL-X-format npz (~660 vertices, 55 joints) in a temp dir.
 - ``smplx_model``: the SMPL-X backend built on that file.
+- ``tiny_dataset``, ``tiny_models``: a real Blender render and networks trained on it; every
+  test using them is marked ``render`` (and skipped without bpy), so ``make test-fast``
+  (``-m "not render and not slow"``) never waits for Blender.
 """
 
 from __future__ import annotations
@@ -13,6 +16,20 @@ import pytest
 
 from bedlamcc.bodies import BodyConfig, make_body_model
 from bedlamcc.bodies.synthetic_smplx import write_synthetic_smplx
+
+
+RENDERING_FIXTURES = {"tiny_dataset", "tiny_models"}
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """Mark every test that asks for a rendered dataset as ``render`` (before ``-m`` selects)."""
+    from tests.helpers import requires_bpy
+
+    for item in items:
+        if RENDERING_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.render)
+            item.add_marker(requires_bpy)
 
 
 @pytest.fixture(scope="session")

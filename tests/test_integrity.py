@@ -184,6 +184,8 @@ def _interactive_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+@pytest.mark.render
+@requires_bpy
 def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
     import os
     import signal

@@ -15,6 +15,8 @@ renders) into ``--work`` (resumable: a second run re-renders nothing) and writes
     astronaut_overlay.png     blade predict on scikit-image's astronaut with the shipped default models
     pose_overlays.png         blade eval-pose (with --pose-checkpoint and --pose-data)
     pose_vs_tz.png            the same evaluation
+    render_quality.png        python -m benchmarks.bench_quality --quick, only with --render-quality
+    render_samples.png        (~15 min on 2 cores; references cached in out/bench_quality)
 
 PNGs over ``MAX_BYTES`` are re-saved with a 256-colour palette (octree, dithered: smooth
 colour maps stay smooth).
@@ -113,6 +115,16 @@ def pose_figures(checkpoint: Path, data: Path, work: Path, out: Path) -> list[Pa
             for name in ("pose_overlays.png", "pose_vs_tz.png")]
 
 
+def render_quality_figures(out: Path) -> list[Path]:
+    """Render cost against quality at 256² (the quick mode of benchmarks.bench_quality, in its
+    own folder, so its cached references serve both commands)."""
+    from benchmarks import bench_quality
+
+    bench_quality.main(["--quick"])
+    copies = {"quality_256.png": "render_quality.png", "samples_256.png": "render_samples.png"}
+    return [Path(shutil.copyfile(bench_quality.OUT / a, out / b)) for a, b in copies.items()]
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs/img"), help="where the PNGs go")
@@ -121,6 +133,8 @@ def main(argv=None) -> None:
     parser.add_argument("--tz-data", type=Path, help="dataset for tz_scatter.png (e.g. out/cpu-study)")
     parser.add_argument("--pose-checkpoint", type=Path, help="F^pose checkpoint for pose_overlays.png")
     parser.add_argument("--pose-data", type=Path, help="dataset for pose_overlays.png (e.g. out/cpu-study)")
+    parser.add_argument("--render-quality", action="store_true",
+                        help="also run the render quality benchmark for render_quality.png")
     args = parser.parse_args(argv)
     import make_body_grid
     import make_render_figure
@@ -138,6 +152,8 @@ def main(argv=None) -> None:
         written.append(tz_figure(args.tz_checkpoint, args.tz_data, args.work, args.out))
     if args.pose_checkpoint and args.pose_data:
         written += pose_figures(args.pose_checkpoint, args.pose_data, args.work, args.out)
+    if args.render_quality:
+        written += render_quality_figures(args.out)
     for path in written:
         print(f"{path}: {shrink_png(path) / 1000:.0f} KB")
 

@@ -35,21 +35,43 @@ class SceneHandles:
     device: str
 
 
-def _configure_cycles(scene: bpy.types.Scene, cfg: RenderConfig) -> str:
-    scene.render.engine = "CYCLES"
+DENOISE_PASSES = {"rgb": "RGB", "albedo": "RGB_ALBEDO", "albedo_normal": "RGB_ALBEDO_NORMAL"}
+"""render.denoise_passes -> Cycles' denoising_input_passes (the guide passes OIDN is given)."""
+
+
+def apply_render_settings(scene: bpy.types.Scene, cfg: RenderConfig) -> None:
+    """Set every Cycles knob of ``cfg`` on ``scene`` (and its world's importance map); safe to
+    call again on a built scene, which is how ``benchmarks.bench_quality`` sweeps settings."""
     width, height = cfg.resolution
     scene.render.resolution_x, scene.render.resolution_y = width, height
     scene.render.resolution_percentage = 100
-    scene.cycles.samples = cfg.samples
-    scene.cycles.use_adaptive_sampling = False
-    scene.render.use_persistent_data = True  # keep Cycles data between renders of a worker
-    scene.cycles.use_denoising = cfg.denoise
-    scene.cycles.max_bounces = cfg.max_bounces
-    scene.cycles.caustics_reflective = scene.cycles.caustics_refractive = False
-    scene.cycles.sample_clamp_indirect = 5.0  # no fireflies from the bright HDRIs at low spp
-    scene.view_settings.view_transform = "Standard"
+    cycles = scene.cycles
+    cycles.samples = cfg.samples
+    cycles.use_adaptive_sampling = cfg.adaptive_threshold > 0
+    if cfg.adaptive_threshold > 0:
+        cycles.adaptive_threshold = cfg.adaptive_threshold
+        cycles.adaptive_min_samples = cfg.adaptive_min_samples
+    cycles.use_denoising = cfg.denoise
+    cycles.denoiser = "OPENIMAGEDENOISE"
+    cycles.denoising_quality = cfg.denoise_quality.upper()
+    cycles.denoising_prefilter = cfg.denoise_prefilter.upper()
+    cycles.denoising_input_passes = DENOISE_PASSES[cfg.denoise_passes]
+    cycles.max_bounces = cfg.max_bounces
+    cycles.caustics_reflective = cycles.caustics_refractive = False
+    cycles.sample_clamp_indirect = 5.0  # no fireflies from the bright HDRIs at low spp
     if cfg.threads:
         scene.render.threads_mode, scene.render.threads = "FIXED", cfg.threads
+    else:
+        scene.render.threads_mode = "AUTO"
+    if scene.world is not None:
+        scene.world.cycles.sampling_method = "MANUAL"  # a small importance map: rebuilt per sample
+        scene.world.cycles.sample_map_resolution = cfg.world_map_resolution
+
+
+def _configure_cycles(scene: bpy.types.Scene, cfg: RenderConfig) -> str:
+    scene.render.engine = "CYCLES"
+    scene.render.use_persistent_data = True  # keep Cycles data between renders of a worker
+    scene.view_settings.view_transform = "Standard"
     settings = scene.render.image_settings
     settings.media_type, settings.file_format = "MULTI_LAYER_IMAGE", "OPEN_EXR_MULTILAYER"
     settings.color_depth, settings.exr_codec = "32", "ZIP"
@@ -82,8 +104,6 @@ def select_device(scene: bpy.types.Scene, wanted: str) -> str:
 
 def _make_world(scene: bpy.types.Scene):
     world = bpy.data.worlds.new("sky")
-    world.cycles.sampling_method = "MANUAL"  # a small importance map: rebuilt per sample
-    world.cycles.sample_map_resolution = 256
     scene.world = world
     tree = world.node_tree
     tree.nodes.clear()
@@ -141,6 +161,7 @@ def build_base_scene(cfg: RenderConfig, vertices: np.ndarray, faces: np.ndarray,
     scene = bpy.context.scene
     device = _configure_cycles(scene, cfg)
     environment, mapping, background = _make_world(scene)
+    apply_render_settings(scene, cfg)
     camera_data = bpy.data.cameras.new("camera")
     camera_data.sensor_fit = "AUTO"
     camera_data.clip_start, camera_data.clip_end = 0.01, 1000.0

@@ -1,0 +1,442 @@
+"""Render cost per unit of image quality: Cycles seconds per image against the error from a
+converged reference, for each render setting family, at 256² (and 512² unless --quick).
+
+    python -m benchmarks.bench_quality [--quick] [--out out/bench_quality]
+
+Samples: a fixed set of the paper distribution, half near (camera closer than 1.2 m) and half
+far, each under another HDRI and pose. Settings: RenderConfig's defaults (4 bounces, a 256²
+world importance map, no adaptive sampling, OIDN high quality) but for the knobs each names.
+Reference: each sample at ``--reference-spp`` (1,024) samples per pixel, 8 bounces, a 1,024²
+world map, denoised by OpenImageDenoise, rendered with another Cycles seed than the
+settings under test (a shared seed would make a 64-spp image the first 64 samples of its own
+reference), cached under ``--out``/cache; the noise left in it is measured as the PSNR between
+two references of one sample with different seeds ("reference ceiling").
+
+Quality of a setting: PSNR (dB) of the stored 8-bit sRGB image against the reference on the
+person (the reference's mask) and on the whole image, and SSIM (scikit-image) on both. Seconds:
+Cycles' own render call (scene sync, path tracing, denoising, EXR write), each render preceded
+by another sample's, so the body mesh is uploaded every time as in ``generate``.
+
+Also measured: the fixed cost per sample at 128, 256 and 512 px (everything outside Cycles'
+render call: sampling, placing, labels, encoding; and Cycles' own fixed part, its time at one
+sample per pixel) as a share of the sample's wall time at the paper preset's setting, and the
+throughput of ``generate`` with 1 worker x 2 threads against 2 workers x 1 thread.
+
+Writes results.json, quality.png (the curves), samples.png (crops of one near sample) and
+prints the table and the paper preset's speed-up against the 64-spp + denoise setting that it
+replaced (the baseline, measured in the same run).
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+OUT = Path("out/bench_quality")
+BASELINE = "spp + denoise: 64"
+"""The paper preset's setting before this benchmark retuned it (64 spp, OIDN high quality)."""
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One render setting: a family name (one line on the plot), a label, ``render.*`` overrides."""
+
+    family: str
+    label: str
+    render: dict = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return f"{self.family}: {self.label}"
+
+
+def setting_families(quick: bool) -> list[Setting]:
+    """Every setting measured: samples per pixel with and without denoising, then one knob at a
+    time around 16 spp + denoise (64 spp for adaptive sampling's upper bound)."""
+    denoised = {"denoise": True, "samples": 16}
+    spp_plain = (8, 32, 128) if quick else (4, 8, 16, 32, 64, 128, 256)
+    spp_denoised = (4, 8, 16, 32, 64) if quick else (4, 8, 16, 32, 64, 128)
+    settings = [Setting("spp", str(n), {"samples": n, "denoise": False}) for n in spp_plain]
+    settings += [Setting("spp + denoise", str(n), {"samples": n, "denoise": True}) for n in spp_denoised]
+    settings += [Setting("denoiser at 16 spp", f"{key}={value}", {**denoised, key: value})
+                 for key, value in (("denoise_quality", "balanced"), ("denoise_quality", "fast"),
+                                    ("denoise_prefilter", "fast"), ("denoise_prefilter", "none"),
+                                    ("denoise_passes", "albedo"), ("denoise_passes", "rgb"))]
+    settings += [Setting("adaptive, max 64 spp + denoise", f"threshold {t}",
+                         {"samples": 64, "denoise": True, "adaptive_threshold": t})
+                 for t in (0.02, 0.05, 0.1)]
+    settings += [Setting("bounces at 16 spp + denoise", str(b), {**denoised, "max_bounces": b})
+                 for b in (1, 2, 8)]
+    settings += [Setting("world map at 16 spp + denoise", str(m), {**denoised, "world_map_resolution": m})
+                 for m in (64, 1024)]
+    return settings
+
+
+def preset_settings() -> list[Setting]:
+    """The presets' own render settings (resolution aside), as rows of the table."""
+    return [Setting("preset", preset, load_render(preset)) for preset in ("paper", "quickstart")]
+
+
+def load_render(preset: str) -> dict:
+    """A preset's render block without resolution, device and threads (set per measurement)."""
+    from bedlamcc.config import load_config
+
+    return load_config(preset).render.model_dump(exclude={"resolution", "device", "threads"})
+
+
+# --- the scene -------------------------------------------------------------------------------
+
+
+def paper_config(resolution: int):
+    from bedlamcc.config import load_config
+
+    return load_config("paper", [f"render.resolution=[{resolution}, {resolution}]", "render.device=cpu"])
+
+
+def pick_samples(cfg, state, count: int) -> list[int]:
+    """The first ``count // 2`` near and ``count - count // 2`` far samples of ``cfg``, each
+    under an HDRI not yet taken (so several HDRIs and bodies are covered)."""
+    from bedlamcc.render.shard_job import place_sample
+
+    wanted = {True: count // 2, False: count - count // 2}
+    chosen: list[int] = []
+    hdris: set[str] = set()
+    for index in range(10_000):
+        spec, _, _ = place_sample(cfg, index, state)
+        if wanted[spec.camera.is_near] and spec.lighting["hdri"] not in hdris:
+            chosen.append(index)
+            hdris.add(spec.lighting["hdri"])
+            wanted[spec.camera.is_near] -= 1
+        if not any(wanted.values()):
+            return chosen
+    raise RuntimeError("could not find the near and far samples asked for")
+
+
+class SampleRenderer:
+    """Renders chosen samples of one config under any render setting, in one Blender scene."""
+
+    def __init__(self, cfg):
+        from bedlamcc.render.shard_job import process_state
+
+        self.cfg = cfg
+        self.state = process_state(cfg)
+        self.placed: dict[int, tuple] = {}
+
+    def place(self, index: int):
+        from bedlamcc.render.shard_job import place_sample
+
+        if index not in self.placed:
+            self.placed[index] = place_sample(self.cfg, index, self.state)
+        return self.placed[index]
+
+    def render(self, index: int, render: dict, seed_offset: int = 0):
+        """(images, Cycles seconds) of sample ``index`` with ``render`` overrides."""
+        from bedlamcc.config import RenderConfig
+        from bedlamcc.render.scene import apply_render_settings
+        from bedlamcc.render.shard_job import quiet_stdout
+
+        base = RenderConfig(resolution=self.cfg.render.resolution, device="cpu").model_dump()
+        settings = RenderConfig.model_validate({**base, **render})
+        renderer = self.state["renderer"]
+        apply_render_settings(renderer.handles.scene, settings)
+        spec, mesh, pose = self.place(index)
+        with quiet_stdout():
+            return renderer.render(mesh.vertices, pose.labels, spec.lighting, spec.appearance,
+                                   spec.render_seed + seed_offset)
+
+
+# --- the reference and the quality measures --------------------------------------------------
+
+REFERENCE = {"denoise": True, "max_bounces": 8, "world_map_resolution": 1024}
+"""The reference's render settings besides its samples per pixel (the rest: RenderConfig's
+defaults, OIDN high quality with accurate prefilter on albedo + normal guides)."""
+REFERENCE_SEED_OFFSET = 1_000_003
+CEILING_SEED_OFFSET = 2_000_006
+
+
+def reference(renderer: SampleRenderer, index: int, spp: int, cache: Path,
+              seed_offset: int = REFERENCE_SEED_OFFSET) -> dict:
+    """The converged image of sample ``index``: rgb (H,W,3) uint8 and person mask, cached."""
+    import bpy
+
+    from bedlamcc.config import config_record
+
+    render = {**REFERENCE, "samples": spp}
+    scene = {k: v for k, v in config_record(renderer.cfg).items() if k not in ("render", "num_samples")}
+    scene_code = sorted(p.read_bytes() for p in Path(__file__).parents[1].glob("bedlamcc/render/*.py"))
+    key = json.dumps([bpy.app.version_string, scene, renderer.cfg.render.resolution, render, index,
+                      seed_offset, hashlib.sha256(b"".join(scene_code)).hexdigest()], sort_keys=True)
+    path = cache / f"ref-{hashlib.sha256(key.encode()).hexdigest()[:16]}.npz"
+    if path.is_file():
+        with np.load(path) as stored:
+            return {"rgb": stored["rgb"], "mask": stored["mask"], "seconds": float(stored["seconds"])}
+    images, seconds = renderer.render(index, render, seed_offset)
+    cache.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, rgb=images.rgb, mask=images.seg > 0, seconds=seconds)
+    return {"rgb": images.rgb, "mask": images.seg > 0, "seconds": seconds}
+
+
+def psnr(image: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """PSNR (dB) of 8-bit images over the pixels of ``mask`` (all pixels when None)."""
+    diff = image.astype(np.float64) - ref.astype(np.float64)
+    squared = (diff ** 2).mean(axis=-1)
+    mse = squared[mask].mean() if mask is not None else squared.mean()
+    return float("inf") if mse == 0 else float(10.0 * np.log10(255.0 ** 2 / mse))
+
+
+def ssim(image: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Mean SSIM (scikit-image, 7x7 window, over colour) on ``mask``'s pixels or all."""
+    from skimage.metrics import structural_similarity
+
+    _, full = structural_similarity(image, ref, channel_axis=2, data_range=255, full=True)
+    local = full.mean(axis=-1)
+    return float(local[mask].mean() if mask is not None else local.mean())
+
+
+def quality(image: np.ndarray, ref: dict) -> dict:
+    return {"psnr_person": psnr(image, ref["rgb"], ref["mask"]), "psnr_image": psnr(image, ref["rgb"]),
+            "ssim_person": ssim(image, ref["rgb"], ref["mask"]), "ssim_image": ssim(image, ref["rgb"])}
+
+
+# --- the sweeps ------------------------------------------------------------------------------
+
+
+def sweep(renderer: SampleRenderer, indices: list[int], refs: dict, settings: list[Setting],
+          progress) -> list[dict]:
+    """Every setting on every sample; rows of mean seconds and mean quality per setting."""
+    rows = []
+    for setting in settings:
+        per_sample = []
+        for index in indices:
+            images, seconds = renderer.render(index, setting.render)
+            per_sample.append({"seconds": seconds, **quality(images.rgb, refs[index])})
+            progress.update(1)
+        means = {key: float(np.mean([s[key] for s in per_sample])) for key in per_sample[0]}
+        rows.append({"family": setting.family, "label": setting.label, "name": setting.name,
+                     "render": setting.render, **means,
+                     "psnr_person_min": float(min(s["psnr_person"] for s in per_sample))})
+    return rows
+
+
+def fixed_costs(resolution: int, render: dict, count: int = 2) -> dict:
+    """Seconds per sample outside Cycles' render call, Cycles' time at 1 spp (its fixed part)
+    and at ``render``, and their shares of a sample's wall time, over ``count`` samples."""
+    from bedlamcc.annotate import make_labels
+    from bedlamcc.shards import encode_sample
+
+    renderer = SampleRenderer(paper_config(resolution))
+    outside, one_spp, full = [], [], []
+    for index in range(count):
+        start = time.perf_counter()
+        spec, mesh, pose = renderer.place(index)
+        placing = time.perf_counter() - start
+        _, seconds_one = renderer.render(index, {"samples": 1, "denoise": False})
+        images, seconds = renderer.render(index, render)
+        start = time.perf_counter()
+        labels = make_labels(renderer.cfg, spec, mesh, pose, images.seg, images.depth, renderer.state["renderer"].device)
+        encode_sample(images.rgb, images.depth, images.seg, labels)
+        outside.append(placing + time.perf_counter() - start)
+        one_spp.append(seconds_one)
+        full.append(seconds)
+    out, fixed, cycles = (float(np.mean(v)) for v in (outside, one_spp, full))
+    wall = out + cycles
+    return {"resolution": resolution, "outside_cycles_s": out, "cycles_1spp_s": fixed,
+            "cycles_s": cycles, "wall_s": wall, "outside_share": out / wall,
+            "fixed_share": (out + fixed) / wall}
+
+
+def generate_throughput(resolution: int, settings: dict[str, dict], samples: int) -> list[dict]:
+    """Steady samples/s of ``generate`` on the paper preset at ``resolution`` (process start-up
+    excluded): each named render setting with 1 worker x all threads, and the last one also
+    with 2 workers x 1 thread."""
+    import tempfile
+
+    from bedlamcc.config import load_config
+    from bedlamcc.generate import generate
+
+    runs = [(name, render, 1, 0) for name, render in settings.items()]
+    runs.append((*list(settings.items())[-1], 2, 1))
+    rows = []
+    for name, render, workers, threads in runs:
+        overrides = [f"num_samples={samples}", f"shard_size={max(1, samples // workers)}",
+                     f"render.resolution=[{resolution}, {resolution}]", "render.device=cpu",
+                     *(f"render.{k}={json.dumps(v)}" for k, v in render.items()), f"render.threads={threads}"]
+        with tempfile.TemporaryDirectory() as tmp:
+            summary = generate(load_config("paper", overrides), Path(tmp) / "d", workers=workers,
+                               show_progress=False)
+        rows.append({"setting": name, "workers": workers, "threads": threads or "all",
+                     "samples_per_s": samples * workers / summary.worker_s})
+    return rows
+
+
+# --- the report ------------------------------------------------------------------------------
+
+
+def cheapest_meeting(rows: list[dict], target_db: float) -> dict | None:
+    """The fastest setting whose mean person PSNR reaches ``target_db`` (presets excluded)."""
+    meeting = [r for r in rows if r["family"] != "preset" and r["psnr_person"] >= target_db]
+    return min(meeting, key=lambda r: r["seconds"]) if meeting else None
+
+
+def plot_curves(rows: list[dict], resolution: int, target_db: float, path: Path) -> None:
+    """Seconds per image (log) against person PSNR, one line per family, presets as stars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8.5, 5.2))
+    families = list(dict.fromkeys(r["family"] for r in rows if r["family"] != "preset"))
+    for family in families:
+        points = sorted((r for r in rows if r["family"] == family), key=lambda r: r["seconds"])
+        ax.plot([p["seconds"] for p in points], [p["psnr_person"] for p in points], "o-", label=family)
+        for p in points:
+            ax.annotate(p["label"].split("=")[-1], (p["seconds"], p["psnr_person"]), fontsize=7,
+                        xytext=(3, 3), textcoords="offset points")
+    for r in (r for r in rows if r["family"] == "preset"):
+        ax.plot(r["seconds"], r["psnr_person"], "k*", markersize=13)
+        ax.annotate(f"{r['label']} preset", (r["seconds"], r["psnr_person"]), xytext=(6, -12),
+                    textcoords="offset points", fontsize=9)
+    ax.axhline(target_db, color="grey", linestyle=":", label=f"target {target_db:g} dB")
+    ax.set_xscale("log")
+    ax.set_xlabel("Cycles seconds per image (CPU, 2 cores)")
+    ax.set_ylabel("PSNR on the person vs reference (dB)")
+    ax.set_title(f"Render cost against quality, {resolution}² paper samples")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def crop_box(mask: np.ndarray, margin: float = 0.15) -> tuple[slice, slice]:
+    rows, cols = np.nonzero(mask)
+    if not len(rows):
+        return slice(None), slice(None)
+    h, w = mask.shape
+    pad = int(margin * max(rows.ptp(), cols.ptp())) + 2
+    return (slice(max(0, rows.min() - pad), min(h, rows.max() + pad)),
+            slice(max(0, cols.min() - pad), min(w, cols.max() + pad)))
+
+
+def plot_samples(renderer: SampleRenderer, index: int, ref: dict, settings: list[Setting],
+                 path: Path) -> None:
+    """The person crop of one sample: the reference, then each setting with its PSNR."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    box = crop_box(ref["mask"])
+    fig, axes = plt.subplots(1, len(settings) + 1, figsize=(2.6 * (len(settings) + 1), 3.5))
+    axes[0].imshow(ref["rgb"][box])
+    axes[0].set_title("reference", fontsize=9)
+    for ax, setting in zip(axes[1:], settings):
+        images, seconds = renderer.render(index, setting.render)
+        ax.imshow(images.rgb[box])
+        ax.set_title(f"{setting.name}\n{seconds:.2f} s, {psnr(images.rgb, ref['rgb'], ref['mask']):.1f} dB",
+                     fontsize=8)
+    for ax in axes:
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def print_table(rows: list[dict], resolution: int) -> None:
+    print(f"\n{resolution}²: setting | Cycles s/image | PSNR person (min) | PSNR image | SSIM person | SSIM image")
+    for r in rows:
+        print(f"  {r['name']:<46} {r['seconds']:7.2f}  {r['psnr_person']:6.2f} ({r['psnr_person_min']:5.2f})"
+              f"  {r['psnr_image']:6.2f}  {r['ssim_person']:.4f}  {r['ssim_image']:.4f}")
+
+
+def measure_resolution(resolution: int, count: int, args, progress) -> dict:
+    """References, ceiling and every setting's row at one resolution."""
+    renderer = SampleRenderer(paper_config(resolution))
+    indices = pick_samples(renderer.cfg, renderer.state, count)
+    cache = args.out / "cache"
+    refs = {}
+    for index in indices:
+        refs[index] = reference(renderer, index, args.reference_spp, cache)
+        progress.update(1)
+    second = reference(renderer, indices[0], args.reference_spp, cache, CEILING_SEED_OFFSET)
+    progress.update(1)
+    settings = [*setting_families(args.quick), *preset_settings()]
+    rows = sweep(renderer, indices, refs, settings, progress)
+    plot_curves(rows, resolution, args.target_db, args.out / f"quality_{resolution}.png")
+    near = next(i for i in indices if renderer.place(i)[0].camera.is_near)
+    shown = [s for s in settings if s.name in (BASELINE, "spp: 32") or s.family == "preset"]
+    plot_samples(renderer, near, refs[near], shown, args.out / f"samples_{resolution}.png")
+    return {"resolution": resolution, "samples": indices,
+            "reference": {"spp": args.reference_spp, **REFERENCE,
+                          "seconds_per_image": float(np.mean([r["seconds"] for r in refs.values()])),
+                          "ceiling_psnr_person": psnr(second["rgb"], refs[indices[0]]["rgb"], refs[indices[0]]["mask"]),
+                          "ceiling_psnr_image": psnr(second["rgb"], refs[indices[0]]["rgb"])},
+            "rows": rows}
+
+
+def summarise(result: dict, target_db: float) -> list[str]:
+    rows = {r["name"]: r for r in result["rows"]}
+    baseline, paper = rows[BASELINE], rows["preset: paper"]
+    best = cheapest_meeting(result["rows"], target_db)
+    ref = result["reference"]
+    lines = [f"{result['resolution']}²: reference {ref['spp']} spp + OIDN, {ref['seconds_per_image']:.1f} s/image; "
+             f"two references of one sample agree to {ref['ceiling_psnr_person']:.1f} dB on the person "
+             f"({ref['ceiling_psnr_image']:.1f} dB whole image)",
+             f"  paper preset {paper['seconds']:.2f} s, {paper['psnr_person']:.2f} dB against the {BASELINE} "
+             f"baseline {baseline['seconds']:.2f} s, {baseline['psnr_person']:.2f} dB: "
+             f"{baseline['seconds'] / paper['seconds']:.2f}x faster, {paper['psnr_person'] - baseline['psnr_person']:+.2f} dB"]
+    lines.append(f"  cheapest setting with person PSNR >= {target_db:g} dB: "
+                 + (f"{best['name']} ({best['seconds']:.2f} s, {best['psnr_person']:.2f} dB)" if best else "none"))
+    return lines
+
+
+def main(argv=None) -> None:
+    from tqdm import tqdm
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="256² only, 4 samples, fewer settings (~12 min)")
+    parser.add_argument("--samples", type=int, default=None, help="samples per resolution (default 4 quick, 6)")
+    parser.add_argument("--reference-spp", type=int, default=1024)
+    parser.add_argument("--target-db", type=float, default=35.0, help="quality target, PSNR on the person")
+    parser.add_argument("--out", type=Path, default=OUT)
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    count = args.samples or (4 if args.quick else 6)
+    resolutions = (256,) if args.quick else (256, 512)
+    settings = len(setting_families(args.quick)) + 2
+    results = {"quick": args.quick, "target_db": args.target_db, "resolutions": []}
+    with tqdm(total=len(resolutions) * (count * (settings + 1) + 1), desc="renders", unit="render") as progress:
+        for resolution in resolutions:
+            results["resolutions"].append(measure_resolution(resolution, count, args, progress))
+    paper_render = load_render("paper")
+    results["fixed_costs"] = [fixed_costs(r, paper_render) for r in (128, 256, 512)]
+    baseline = next(s.render for s in setting_families(True) if s.name == BASELINE)
+    results["generate"] = generate_throughput(256, {BASELINE: baseline, "paper preset": paper_render}, 4)
+    (args.out / "results.json").write_text(json.dumps(results, indent=1))
+    for result in results["resolutions"]:
+        print_table(result["rows"], result["resolution"])
+        print("\n".join(summarise(result, args.target_db)))
+    print_costs(results)
+    print(f"\nwrote {args.out}/results.json, quality_*.png, samples_*.png")
+
+
+def print_costs(results: dict) -> None:
+    print("\nfixed cost per sample at the paper preset's setting (goal: <= 5 % of wall time at 256² and above)")
+    for c in results["fixed_costs"]:
+        print(f"  {c['resolution']}²: wall {c['wall_s']:.2f} s; outside Cycles {c['outside_cycles_s']:.3f} s "
+              f"({100 * c['outside_share']:.1f} %); with Cycles' 1-spp time {c['cycles_1spp_s']:.2f} s "
+              f"({100 * c['fixed_share']:.1f} %)")
+    print("generate at 256², paper preset, 2 cores:")
+    for g in results["generate"]:
+        print(f"  {g['setting']}, {g['workers']} worker(s) x {g['threads']} thread(s): "
+              f"{g['samples_per_s']:.3f} samples/s")
+
+
+if __name__ == "__main__":
+    main()

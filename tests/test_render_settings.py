@@ -1,0 +1,66 @@
+"""Every render.* knob reaches Cycles, at scene build and when re-applied (needs bpy)."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from bedlamcc.config import ConfigError, load_config
+from tests.helpers import requires_bpy
+
+READ_BACK = r"""
+import json, sys
+import numpy as np
+from bedlamcc.config import RenderConfig
+from bedlamcc.render.scene import apply_render_settings, build_base_scene
+
+first, second = (RenderConfig.model_validate(json.loads(a)) for a in sys.argv[1:3])
+vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
+handles = build_base_scene(first, vertices, np.array([[0, 1, 2]]), np.array([0]), ("torso",))
+
+def read(scene):
+    c = scene.cycles
+    return {"samples": c.samples, "denoise": c.use_denoising, "adaptive": c.use_adaptive_sampling,
+            "threshold": round(c.adaptive_threshold, 6), "min_samples": c.adaptive_min_samples,
+            "quality": c.denoising_quality, "prefilter": c.denoising_prefilter,
+            "passes": c.denoising_input_passes, "bounces": c.max_bounces,
+            "map": scene.world.cycles.sample_map_resolution, "threads_mode": scene.render.threads_mode,
+            "threads": scene.render.threads, "size": [scene.render.resolution_x, scene.render.resolution_y]}
+
+built = read(handles.scene)
+apply_render_settings(handles.scene, second)
+print("JSON" + json.dumps([built, read(handles.scene)]))
+"""
+
+TUNED = {"resolution": [64, 48], "samples": 12, "denoise": True, "denoise_quality": "fast",
+         "denoise_prefilter": "none", "denoise_passes": "albedo", "adaptive_threshold": 0.05,
+         "adaptive_min_samples": 4, "max_bounces": 2, "world_map_resolution": 64, "threads": 1,
+         "device": "cpu"}
+TUNED_READ = {"samples": 12, "denoise": True, "adaptive": True, "threshold": 0.05, "min_samples": 4,
+              "quality": "FAST", "prefilter": "NONE", "passes": "RGB_ALBEDO", "bounces": 2, "map": 64,
+              "threads_mode": "FIXED", "threads": 1, "size": [64, 48]}
+
+
+@pytest.mark.render
+@requires_bpy
+def test_render_knobs_reach_cycles_at_build_and_when_reapplied():
+    default = {"device": "cpu", "resolution": [32, 32]}
+    result = subprocess.run([sys.executable, "-c", READ_BACK, json.dumps(TUNED), json.dumps(default)],
+                            capture_output=True, text=True, timeout=300)
+    line = next((l for l in result.stdout.splitlines() if l.startswith("JSON")), None)
+    assert line, result.stderr[-2000:]
+    built, reapplied = json.loads(line[4:])
+    assert built == TUNED_READ
+    assert reapplied["adaptive"] is False and reapplied["denoise"] is False
+    assert (reapplied["quality"], reapplied["prefilter"], reapplied["passes"]) == ("HIGH", "ACCURATE", "RGB_ALBEDO_NORMAL")
+    assert (reapplied["threads_mode"], reapplied["map"], reapplied["size"]) == ("AUTO", 256, [32, 32])
+
+
+@pytest.mark.parametrize("key, value", [("denoise_quality", "ultra"), ("denoise_passes", "normal"),
+                                        ("adaptive_threshold", "-0.1"), ("world_map_resolution", "8")])
+def test_bad_render_knob_is_one_line_naming_it(key, value):
+    with pytest.raises(ConfigError) as error:
+        load_config("quickstart", [f"render.{key}={value}"])
+    message = str(error.value)
+    assert f"render.{key}" in message and "\n" not in message
+
