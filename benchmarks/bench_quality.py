@@ -1,5 +1,5 @@
 """Render cost per unit of image quality: Cycles seconds per image against the error from a
-converged reference, for each render setting family, at 256² (and 512² unless --quick).
+converged reference, for each render setting family, at 128² and 256² (and 512² unless --quick).
 
     python -m benchmarks.bench_quality [--quick] [--out out/bench_quality]
 
@@ -20,11 +20,14 @@ by another sample's, so the body mesh is uploaded every time as in ``generate``.
 Also measured: the fixed cost per sample at 128, 256 and 512 px (everything outside Cycles'
 render call: sampling, placing, labels, encoding; and Cycles' own fixed part, its time at one
 sample per pixel) as a share of the sample's wall time at the paper preset's setting, and the
-throughput of ``generate`` with 1 worker x 2 threads against 2 workers x 1 thread.
+throughput of ``generate`` for the baseline, the paper preset and the cheapest setting of
+the baseline's quality (one worker x all threads; the last also as 2 workers x 1 thread).
 
-Writes results.json, quality.png (the curves), samples.png (crops of one near sample) and
-prints the table and the paper preset's speed-up against the 64-spp + denoise setting that it
-replaced (the baseline, measured in the same run).
+Writes results.json (after each resolution, so an interrupted run keeps what it measured),
+quality_RES.png (the curves), samples_RES.png (person crops of one near sample) and prints the
+tables, the paper preset's speed-up against the 64-spp + denoise (256² world map) setting it
+replaced (the baseline, measured in the same run) and the cheapest settings that reach the
+``--target-db`` and the baseline's quality.
 """
 from __future__ import annotations
 
@@ -73,7 +76,12 @@ def setting_families(quick: bool) -> list[Setting]:
     settings += [Setting("bounces at 16 spp + denoise", str(b), {**denoised, "max_bounces": b})
                  for b in (1, 2, 8)]
     settings += [Setting("world map at 16 spp + denoise", str(m), {**denoised, "world_map_resolution": m})
-                 for m in (64, 1024)]
+                 for m in (64, 1024, 2048)]
+    big_map = {"denoise": True, "world_map_resolution": 1024}
+    settings += [Setting("spp + denoise, 1024² map", str(n), {**big_map, "samples": n})
+                 for n in (8, 16, 24, 32, 64)]
+    settings += [Setting("spp + fast-prefilter denoise, 1024² map", str(n),
+                         {**big_map, "samples": n, "denoise_prefilter": "fast"}) for n in (4, 8, 16)]
     return settings
 
 
@@ -92,10 +100,17 @@ def load_render(preset: str) -> dict:
 # --- the scene -------------------------------------------------------------------------------
 
 
-def paper_config(resolution: int):
+def paper_config(resolution: int, world_map: int):
+    """The paper preset at ``resolution``² on the CPU with a ``world_map``² importance map."""
     from bedlamcc.config import load_config
 
-    return load_config("paper", [f"render.resolution=[{resolution}, {resolution}]", "render.device=cpu"])
+    return load_config("paper", [f"render.resolution=[{resolution}, {resolution}]", "render.device=cpu",
+                                 f"render.world_map_resolution={world_map}"])
+
+
+def world_map(setting: Setting) -> int:
+    """The world importance map side a setting renders with (pixels)."""
+    return setting.render.get("world_map_resolution", DEFAULT_WORLD_MAP)
 
 
 def pick_samples(cfg, state, count: int) -> list[int]:
@@ -118,7 +133,12 @@ def pick_samples(cfg, state, count: int) -> list[int]:
 
 
 class SampleRenderer:
-    """Renders chosen samples of one config under any render setting, in one Blender scene."""
+    """Renders chosen samples of one config under any render setting, in one Blender scene.
+
+    Its world importance map size is fixed when it is built: Cycles fixes the map's size when a
+    process first renders the world, so changing ``world_map_resolution`` on a live scene
+    changes nothing (measured: identical images), and a benchmark that did so would credit
+    every later setting with the first map's quality."""
 
     def __init__(self, cfg):
         from bedlamcc.render.shard_job import process_state
@@ -140,8 +160,11 @@ class SampleRenderer:
         from bedlamcc.render.scene import apply_render_settings
         from bedlamcc.render.shard_job import quiet_stdout
 
-        base = RenderConfig(resolution=self.cfg.render.resolution, device="cpu").model_dump()
+        base = RenderConfig(resolution=self.cfg.render.resolution, device="cpu",
+                            world_map_resolution=self.cfg.render.world_map_resolution).model_dump()
         settings = RenderConfig.model_validate({**base, **render})
+        if settings.world_map_resolution != self.cfg.render.world_map_resolution:
+            raise ValueError("world_map_resolution is fixed per SampleRenderer (see its docstring)")
         renderer = self.state["renderer"]
         apply_render_settings(renderer.handles.scene, settings)
         spec, mesh, pose = self.place(index)
@@ -152,6 +175,8 @@ class SampleRenderer:
 
 # --- the reference and the quality measures --------------------------------------------------
 
+DEFAULT_WORLD_MAP = 256
+"""RenderConfig's default importance map side, under every setting that names none."""
 REFERENCE = {"denoise": True, "max_bounces": 8, "world_map_resolution": 1024}
 """The reference's render settings besides its samples per pixel (the rest: RenderConfig's
 defaults, OIDN high quality with accurate prefilter on albedo + normal guides)."""
@@ -167,6 +192,8 @@ def reference(renderer: SampleRenderer, index: int, spp: int, cache: Path,
     from bedlamcc.config import config_record
 
     render = {**REFERENCE, "samples": spp}
+    if renderer.cfg.render.world_map_resolution != REFERENCE["world_map_resolution"]:
+        raise ValueError("references need a SampleRenderer built with the reference's world map")
     scene = {k: v for k, v in config_record(renderer.cfg).items() if k not in ("render", "num_samples")}
     scene_code = sorted(p.read_bytes() for p in Path(__file__).parents[1].glob("bedlamcc/render/*.py"))
     key = json.dumps([bpy.app.version_string, scene, renderer.cfg.render.resolution, render, index,
@@ -199,6 +226,7 @@ def ssim(image: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None) -> 
 
 
 def quality(image: np.ndarray, ref: dict) -> dict:
+    """PSNR and SSIM of ``image`` against the reference, on the person and on the whole image."""
     return {"psnr_person": psnr(image, ref["rgb"], ref["mask"]), "psnr_image": psnr(image, ref["rgb"]),
             "ssim_person": ssim(image, ref["rgb"], ref["mask"]), "ssim_image": ssim(image, ref["rgb"])}
 
@@ -207,29 +235,36 @@ def quality(image: np.ndarray, ref: dict) -> dict:
 
 
 def sweep(renderer: SampleRenderer, indices: list[int], refs: dict, settings: list[Setting],
-          progress) -> list[dict]:
-    """Every setting on every sample; rows of mean seconds and mean quality per setting."""
-    rows = []
+          progress, keep: int | None = None) -> tuple[list[dict], dict]:
+    """Every setting on every sample: rows of mean seconds and mean quality per setting, and
+    each setting's (image, seconds) of sample ``keep``."""
+    rows, kept = [], {}
     for setting in settings:
         per_sample = []
         for index in indices:
             images, seconds = renderer.render(index, setting.render)
             per_sample.append({"seconds": seconds, **quality(images.rgb, refs[index])})
+            if index == keep:
+                kept[setting.name] = (images.rgb, seconds)
             progress.update(1)
         means = {key: float(np.mean([s[key] for s in per_sample])) for key in per_sample[0]}
         rows.append({"family": setting.family, "label": setting.label, "name": setting.name,
                      "render": setting.render, **means,
                      "psnr_person_min": float(min(s["psnr_person"] for s in per_sample))})
-    return rows
+    return rows, kept
 
 
 def fixed_costs(resolution: int, render: dict, count: int = 2) -> dict:
-    """Seconds per sample outside Cycles' render call, Cycles' time at 1 spp (its fixed part)
-    and at ``render``, and their shares of a sample's wall time, over ``count`` samples."""
+    """Seconds per sample outside Cycles' render call, Cycles' time at 1 spp (its fixed part:
+    sync, mesh upload, one sample, EXR write) and at ``render``, and their shares of a sample's
+    wall time, over ``count`` samples, after one warm-up render of each (which builds the
+    HDRI's importance map, as a worker does once per HDRI and process)."""
     from bedlamcc.annotate import make_labels
     from bedlamcc.shards import encode_sample
 
-    renderer = SampleRenderer(paper_config(resolution))
+    renderer = SampleRenderer(paper_config(resolution, render.get("world_map_resolution", DEFAULT_WORLD_MAP)))
+    for index in range(count):  # a worker builds each HDRI's map once in its life: not per sample
+        renderer.render(index, {"samples": 1, "denoise": False})
     outside, one_spp, full = [], [], []
     for index in range(count):
         start = time.perf_counter()
@@ -315,17 +350,17 @@ def plot_curves(rows: list[dict], resolution: int, target_db: float, path: Path)
 
 
 def crop_box(mask: np.ndarray, margin: float = 0.15) -> tuple[slice, slice]:
+    """Row and column slices around ``mask``'s pixels, widened by ``margin`` of its larger side."""
     rows, cols = np.nonzero(mask)
     if not len(rows):
         return slice(None), slice(None)
     h, w = mask.shape
-    pad = int(margin * max(rows.ptp(), cols.ptp())) + 2
+    pad = int(margin * max(np.ptp(rows), np.ptp(cols))) + 2
     return (slice(max(0, rows.min() - pad), min(h, rows.max() + pad)),
             slice(max(0, cols.min() - pad), min(w, cols.max() + pad)))
 
 
-def plot_samples(renderer: SampleRenderer, index: int, ref: dict, settings: list[Setting],
-                 path: Path) -> None:
+def plot_samples(ref: dict, shown: dict[str, tuple[np.ndarray, float]], path: Path) -> None:
     """The person crop of one sample: the reference, then each setting with its PSNR."""
     import matplotlib
 
@@ -333,14 +368,12 @@ def plot_samples(renderer: SampleRenderer, index: int, ref: dict, settings: list
     import matplotlib.pyplot as plt
 
     box = crop_box(ref["mask"])
-    fig, axes = plt.subplots(1, len(settings) + 1, figsize=(2.6 * (len(settings) + 1), 3.5))
+    fig, axes = plt.subplots(1, len(shown) + 1, figsize=(2.6 * (len(shown) + 1), 3.5))
     axes[0].imshow(ref["rgb"][box])
     axes[0].set_title("reference", fontsize=9)
-    for ax, setting in zip(axes[1:], settings):
-        images, seconds = renderer.render(index, setting.render)
-        ax.imshow(images.rgb[box])
-        ax.set_title(f"{setting.name}\n{seconds:.2f} s, {psnr(images.rgb, ref['rgb'], ref['mask']):.1f} dB",
-                     fontsize=8)
+    for ax, (name, (rgb, seconds)) in zip(axes[1:], shown.items()):
+        ax.imshow(rgb[box])
+        ax.set_title(f"{name}\n{seconds:.2f} s, {psnr(rgb, ref['rgb'], ref['mask']):.1f} dB", fontsize=8)
     for ax in axes:
         ax.axis("off")
     fig.tight_layout()
@@ -357,8 +390,9 @@ def print_table(rows: list[dict], resolution: int) -> None:
 
 def measure_resolution(resolution: int, count: int, args, progress) -> dict:
     """References, ceiling and every setting's row at one resolution."""
-    renderer = SampleRenderer(paper_config(resolution))
+    renderer = SampleRenderer(paper_config(resolution, REFERENCE["world_map_resolution"]))
     indices = pick_samples(renderer.cfg, renderer.state, count)
+    near = next(i for i in indices if renderer.place(i)[0].camera.is_near)
     cache = args.out / "cache"
     refs = {}
     for index in indices:
@@ -367,11 +401,18 @@ def measure_resolution(resolution: int, count: int, args, progress) -> dict:
     second = reference(renderer, indices[0], args.reference_spp, cache, CEILING_SEED_OFFSET)
     progress.update(1)
     settings = [*setting_families(args.quick), *preset_settings()]
-    rows = sweep(renderer, indices, refs, settings, progress)
+    rows, kept = {}, {}
+    for size in dict.fromkeys(world_map(s) for s in settings):  # one scene per map size
+        if renderer.cfg.render.world_map_resolution != size:
+            renderer = SampleRenderer(paper_config(resolution, size))
+        group = [s for s in settings if world_map(s) == size]
+        group_rows, group_kept = sweep(renderer, indices, refs, group, progress, keep=near)
+        rows.update((r["name"], r) for r in group_rows)
+        kept.update(group_kept)
+    rows = [rows[s.name] for s in settings]
     plot_curves(rows, resolution, args.target_db, args.out / f"quality_{resolution}.png")
-    near = next(i for i in indices if renderer.place(i)[0].camera.is_near)
-    shown = [s for s in settings if s.name in (BASELINE, "spp: 32") or s.family == "preset"]
-    plot_samples(renderer, near, refs[near], shown, args.out / f"samples_{resolution}.png")
+    shown = [s.name for s in settings if s.name in (BASELINE, "spp: 32") or s.family == "preset"]
+    plot_samples(refs[near], {name: kept[name] for name in shown}, args.out / f"samples_{resolution}.png")
     return {"resolution": resolution, "samples": indices,
             "reference": {"spp": args.reference_spp, **REFERENCE,
                           "seconds_per_image": float(np.mean([r["seconds"] for r in refs.values()])),
@@ -391,8 +432,11 @@ def summarise(result: dict, target_db: float) -> list[str]:
              f"  paper preset {paper['seconds']:.2f} s, {paper['psnr_person']:.2f} dB against the {BASELINE} "
              f"baseline {baseline['seconds']:.2f} s, {baseline['psnr_person']:.2f} dB: "
              f"{baseline['seconds'] / paper['seconds']:.2f}x faster, {paper['psnr_person'] - baseline['psnr_person']:+.2f} dB"]
-    lines.append(f"  cheapest setting with person PSNR >= {target_db:g} dB: "
-                 + (f"{best['name']} ({best['seconds']:.2f} s, {best['psnr_person']:.2f} dB)" if best else "none"))
+    equal = cheapest_meeting(result["rows"], baseline["psnr_person"])
+    for goal, row in ((f"{target_db:g} dB", best), (f"the baseline's {baseline['psnr_person']:.2f} dB", equal)):
+        lines.append(f"  cheapest setting with person PSNR >= {goal}: " + (
+            f"{row['name']} ({row['seconds']:.2f} s, {row['psnr_person']:.2f} dB, "
+            f"{baseline['seconds'] / row['seconds']:.2f}x the baseline's speed)" if row else "none"))
     return lines
 
 
@@ -400,7 +444,7 @@ def main(argv=None) -> None:
     from tqdm import tqdm
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="256² only, 4 samples, fewer settings (~12 min)")
+    parser.add_argument("--quick", action="store_true", help="128² and 256² only, 4 samples, fewer settings (~20 min on 2 cores)")
     parser.add_argument("--samples", type=int, default=None, help="samples per resolution (default 4 quick, 6)")
     parser.add_argument("--reference-spp", type=int, default=1024)
     parser.add_argument("--target-db", type=float, default=35.0, help="quality target, PSNR on the person")
@@ -408,17 +452,24 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     count = args.samples or (4 if args.quick else 6)
-    resolutions = (256,) if args.quick else (256, 512)
+    resolutions = (128, 256) if args.quick else (128, 256, 512)
     settings = len(setting_families(args.quick)) + 2
     results = {"quick": args.quick, "target_db": args.target_db, "resolutions": []}
+    save = lambda: (args.out / "results.json").write_text(json.dumps(results, indent=1))  # noqa: E731
     with tqdm(total=len(resolutions) * (count * (settings + 1) + 1), desc="renders", unit="render") as progress:
         for resolution in resolutions:
             results["resolutions"].append(measure_resolution(resolution, count, args, progress))
+            save()  # an interrupted run keeps what it measured (and its references, cached)
     paper_render = load_render("paper")
-    results["fixed_costs"] = [fixed_costs(r, paper_render) for r in (128, 256, 512)]
     baseline = next(s.render for s in setting_families(True) if s.name == BASELINE)
-    results["generate"] = generate_throughput(256, {BASELINE: baseline, "paper preset": paper_render}, 4)
-    (args.out / "results.json").write_text(json.dumps(results, indent=1))
+    results["fixed_costs"] = [fixed_costs(r, paper_render) for r in (128, 256, 512)]
+    results["baseline_512"] = fixed_costs(512, baseline)
+    at_256 = next(r for r in results["resolutions"] if r["resolution"] == 256)
+    base_db = next(r["psnr_person"] for r in at_256["rows"] if r["name"] == BASELINE)
+    equal = cheapest_meeting(at_256["rows"], base_db)
+    results["generate"] = generate_throughput(256, {BASELINE: baseline, "paper preset": paper_render,
+                                                    f"{equal['name']} (equal quality)": equal["render"]}, 4)
+    save()
     for result in results["resolutions"]:
         print_table(result["rows"], result["resolution"])
         print("\n".join(summarise(result, args.target_db)))
@@ -432,7 +483,10 @@ def print_costs(results: dict) -> None:
         print(f"  {c['resolution']}²: wall {c['wall_s']:.2f} s; outside Cycles {c['outside_cycles_s']:.3f} s "
               f"({100 * c['outside_share']:.1f} %); with Cycles' 1-spp time {c['cycles_1spp_s']:.2f} s "
               f"({100 * c['fixed_share']:.1f} %)")
-    print("generate at 256², paper preset, 2 cores:")
+    before, after = results["baseline_512"], results["fixed_costs"][-1]
+    print(f"512², one worker on 2 cores: {BASELINE} {1 / before['wall_s']:.4f} samples/s, paper preset "
+          f"{1 / after['wall_s']:.4f} samples/s ({before['wall_s'] / after['wall_s']:.2f}x)")
+    print("generate at 256², 2 cores:")
     for g in results["generate"]:
         print(f"  {g['setting']}, {g['workers']} worker(s) x {g['threads']} thread(s): "
               f"{g['samples_per_s']:.3f} samples/s")

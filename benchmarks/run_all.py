@@ -4,9 +4,11 @@ from __future__ import annotations
 import importlib
 
 BENCHMARKS = (("bench_cli", []), ("bench_bodies", []), ("bench_body_layer", []), ("bench_pose", []),
-              ("bench_camera", []), ("bench_evaluate", ["--quick"]), ("bench_tz", []), ("bench_render", []), ("bench_soak", ["--quick"]))
-"""(module, its arguments): the soak runs its quick mode here; the full one is
-``python -m benchmarks.bench_soak`` (1,000 samples, ~10 min on 2 cores)."""
+              ("bench_camera", []), ("bench_evaluate", ["--quick"]), ("bench_tz", []), ("bench_render", []), ("bench_quality", ["--quick"]),
+              ("bench_soak", ["--quick"]))
+"""(module, its arguments): the soak and the render-quality sweep run their quick modes here; the
+full ones are ``python -m benchmarks.bench_soak`` (1,000 samples, ~10 min on 2 cores) and
+``python -m benchmarks.bench_quality`` (adds 512², ~2 h on 2 cores)."""
 
 
 def main() -> None:

@@ -12,7 +12,8 @@ camera:
   focal: {mm_per_m: 15.0, jitter: [0.7, 1.3]}
 render:
   resolution: [512, 512]
-  samples: 64
-  denoise: true
+  samples: 24                     # with the 1024² map: the person's PSNR of 64 spp + a 256² map at
+  denoise: true                   # 2.06x its speed (benchmarks/bench_quality.py, README "Render cost")
+  world_map_resolution: 1024
 body:
   model: anny

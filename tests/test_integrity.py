@@ -29,7 +29,7 @@ def write_shard(folder, index, config_hash):
 def test_a_shard_of_another_config_is_redone_with_a_note(tmp_path):
     (tmp_path / "shards").mkdir()
     wanted = config_sha256(load_config("quickstart", ["num_samples=3", "shard_size=1"]))
-    other = config_sha256(load_config("quickstart", ["num_samples=3", "shard_size=1", "render.samples=4"]))
+    other = config_sha256(load_config("quickstart", ["num_samples=3", "shard_size=1", "render.samples=2"]))
     write_shard(tmp_path, 0, wanted)
     write_shard(tmp_path, 1, other)
     write_shard(tmp_path, 2, None)  # a record of before config hashes: unknown config

@@ -3,6 +3,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from bedlamcc.config import ConfigError, load_config
@@ -64,3 +65,20 @@ def test_bad_render_knob_is_one_line_naming_it(key, value):
     message = str(error.value)
     assert f"render.{key}" in message and "\n" not in message
 
+
+
+def test_quality_measures_count_only_the_masked_pixels():
+    from benchmarks.bench_quality import crop_box, psnr, ssim
+
+    ref = np.full((32, 32, 3), 100, np.uint8)
+    image = ref.copy()
+    mask = np.zeros((32, 32), bool)
+    mask[8:16, 8:16] = True
+    image[~mask] = 0                      # far off, but outside the person
+    image[mask] = 110                     # 10 levels off on the person: MSE 100
+    assert psnr(image, ref, mask) == pytest.approx(10 * np.log10(255 ** 2 / 100))
+    assert psnr(image, ref) < psnr(image, ref, mask) - 10
+    assert psnr(ref, ref, mask) == float("inf")
+    assert ssim(ref, ref, mask) == pytest.approx(1.0) and ssim(image, ref) < 0.5
+    rows, cols = crop_box(mask)
+    assert rows.start <= 8 and rows.stop >= 16 and cols.start <= 8 and cols.stop >= 16
