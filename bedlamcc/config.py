@@ -210,7 +210,7 @@ class RenderConfig(Strict):
     adaptive_min_samples: int = Field(0, ge=0, le=4096, description="samples before adaptive "
                                       "sampling may stop a pixel; 0 = Cycles' own choice")
     world_map_resolution: int = Field(256, ge=16, le=8192, description="side of the HDRI's "
-                                      "importance map, pixels (rebuilt per sample)")
+                                      "importance map, pixels (Cycles fixes it at a process's first render)")
 
     @field_validator("resolution")
     @classmethod

@@ -455,11 +455,14 @@ def main(argv=None) -> None:
     resolutions = (128, 256) if args.quick else (128, 256, 512)
     settings = len(setting_families(args.quick)) + 2
     results = {"quick": args.quick, "target_db": args.target_db, "resolutions": []}
-    save = lambda: (args.out / "results.json").write_text(json.dumps(results, indent=1))  # noqa: E731
+
+    def save() -> None:  # after each stage: an interrupted run keeps what it measured
+        (args.out / "results.json").write_text(json.dumps(results, indent=1))
+
     with tqdm(total=len(resolutions) * (count * (settings + 1) + 1), desc="renders", unit="render") as progress:
         for resolution in resolutions:
             results["resolutions"].append(measure_resolution(resolution, count, args, progress))
-            save()  # an interrupted run keeps what it measured (and its references, cached)
+            save()
     paper_render = load_render("paper")
     baseline = next(s.render for s in setting_families(True) if s.name == BASELINE)
     results["fixed_costs"] = [fixed_costs(r, paper_render) for r in (128, 256, 512)]

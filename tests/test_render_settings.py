@@ -66,7 +66,6 @@ def test_bad_render_knob_is_one_line_naming_it(key, value):
     assert f"render.{key}" in message and "\n" not in message
 
 
-
 def test_quality_measures_count_only_the_masked_pixels():
     from benchmarks.bench_quality import crop_box, psnr, ssim
 

@@ -64,7 +64,7 @@ def apply_render_settings(scene: bpy.types.Scene, cfg: RenderConfig) -> None:
     else:
         scene.render.threads_mode = "AUTO"
     if scene.world is not None:
-        scene.world.cycles.sampling_method = "MANUAL"  # a small importance map: rebuilt per sample
+        scene.world.cycles.sampling_method = "MANUAL"  # size read at the first render, then fixed
         scene.world.cycles.sample_map_resolution = cfg.world_map_resolution
 
 
