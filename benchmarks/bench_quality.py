@@ -1,7 +1,8 @@
 """Render cost per unit of image quality: Cycles seconds per image against the error from a
 converged reference, for each render setting family, at 128² and 256² (and 512² unless --quick).
 
-    python -m benchmarks.bench_quality [--quick] [--out out/bench_quality]
+    python -m benchmarks.bench_quality [--quick] [--resolutions 512] [--samples N] [--skip-costs]
+        [--references-only --threads 1] [--out out/bench_quality]
 
 Samples: a fixed set of the paper distribution, half near (camera closer than 1.2 m) and half
 far, each under another HDRI and pose. Settings: RenderConfig's defaults (4 bounces, a 256²
@@ -41,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 OUT = Path("out/bench_quality")
+RESOLUTIONS = (128, 256, 512)
 BASELINE = "spp + denoise: 64"
 """The paper preset's setting before this benchmark retuned it (64 spp, OIDN high quality)."""
 
@@ -100,12 +102,13 @@ def load_render(preset: str) -> dict:
 # --- the scene -------------------------------------------------------------------------------
 
 
-def paper_config(resolution: int, world_map: int):
-    """The paper preset at ``resolution``² on the CPU with a ``world_map``² importance map."""
+def paper_config(resolution: int, world_map: int, threads: int = 0):
+    """The paper preset at ``resolution``² on the CPU with a ``world_map``² importance map and
+    ``threads`` render threads (0: all cores)."""
     from bedlamcc.config import load_config
 
     return load_config("paper", [f"render.resolution=[{resolution}, {resolution}]", "render.device=cpu",
-                                 f"render.world_map_resolution={world_map}"])
+                                 f"render.world_map_resolution={world_map}", f"render.threads={threads}"])
 
 
 def world_map(setting: Setting) -> int:
@@ -160,7 +163,7 @@ class SampleRenderer:
         from bedlamcc.render.scene import apply_render_settings
         from bedlamcc.render.shard_job import quiet_stdout
 
-        base = RenderConfig(resolution=self.cfg.render.resolution, device="cpu",
+        base = RenderConfig(resolution=self.cfg.render.resolution, device="cpu", threads=self.cfg.render.threads,
                             world_map_resolution=self.cfg.render.world_map_resolution).model_dump()
         settings = RenderConfig.model_validate({**base, **render})
         if settings.world_map_resolution != self.cfg.render.world_map_resolution:
@@ -388,9 +391,10 @@ def print_table(rows: list[dict], resolution: int) -> None:
               f"  {r['psnr_image']:6.2f}  {r['ssim_person']:.4f}  {r['ssim_image']:.4f}")
 
 
-def measure_resolution(resolution: int, count: int, args, progress) -> dict:
-    """References, ceiling and every setting's row at one resolution."""
-    renderer = SampleRenderer(paper_config(resolution, REFERENCE["world_map_resolution"]))
+def measure_resolution(resolution: int, count: int, args, progress) -> dict | None:
+    """References, ceiling and every setting's row at one resolution (None with
+    ``--references-only``: the references are cached and nothing is timed)."""
+    renderer = SampleRenderer(paper_config(resolution, REFERENCE["world_map_resolution"], args.threads))
     indices = pick_samples(renderer.cfg, renderer.state, count)
     near = next(i for i in indices if renderer.place(i)[0].camera.is_near)
     cache = args.out / "cache"
@@ -400,11 +404,13 @@ def measure_resolution(resolution: int, count: int, args, progress) -> dict:
         progress.update(1)
     second = reference(renderer, indices[0], args.reference_spp, cache, CEILING_SEED_OFFSET)
     progress.update(1)
+    if args.references_only:
+        return None
     settings = [*setting_families(args.quick), *preset_settings()]
     rows, kept = {}, {}
     for size in dict.fromkeys(world_map(s) for s in settings):  # one scene per map size
         if renderer.cfg.render.world_map_resolution != size:
-            renderer = SampleRenderer(paper_config(resolution, size))
+            renderer = SampleRenderer(paper_config(resolution, size, args.threads))
         group = [s for s in settings if world_map(s) == size]
         group_rows, group_kept = sweep(renderer, indices, refs, group, progress, keep=near)
         rows.update((r["name"], r) for r in group_rows)
@@ -446,38 +452,59 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="128² and 256² only, 4 samples, fewer settings (~20 min on 2 cores)")
     parser.add_argument("--samples", type=int, default=None, help="samples per resolution (default 4 quick, 6)")
+    parser.add_argument("--resolutions", type=int, nargs="+", choices=RESOLUTIONS, default=None,
+                        help="image sides to measure (default 128 256, and 512 unless --quick)")
+    parser.add_argument("--skip-costs", action="store_true",
+                        help="measure quality only: no fixed costs, no generate throughput")
+    parser.add_argument("--references-only", action="store_true",
+                        help="render and cache the references, time nothing (e.g. beside other work)")
+    parser.add_argument("--threads", type=int, default=0, help="Cycles threads (0: all cores; timings assume all)")
     parser.add_argument("--reference-spp", type=int, default=1024)
     parser.add_argument("--target-db", type=float, default=35.0, help="quality target, PSNR on the person")
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     count = args.samples or (4 if args.quick else 6)
-    resolutions = (128, 256) if args.quick else (128, 256, 512)
-    settings = len(setting_families(args.quick)) + 2
+    resolutions = args.resolutions or ((128, 256) if args.quick else RESOLUTIONS)
+    renders = count * (1 if args.references_only else len(setting_families(args.quick)) + 3) + 1
     results = {"quick": args.quick, "target_db": args.target_db, "resolutions": []}
 
     def save() -> None:  # after each stage: an interrupted run keeps what it measured
         (args.out / "results.json").write_text(json.dumps(results, indent=1))
 
-    with tqdm(total=len(resolutions) * (count * (settings + 1) + 1), desc="renders", unit="render") as progress:
+    with tqdm(total=len(resolutions) * renders, desc="renders", unit="render") as progress:
         for resolution in resolutions:
-            results["resolutions"].append(measure_resolution(resolution, count, args, progress))
-            save()
-    paper_render = load_render("paper")
-    baseline = next(s.render for s in setting_families(True) if s.name == BASELINE)
-    results["fixed_costs"] = [fixed_costs(r, paper_render) for r in (128, 256, 512)]
-    results["baseline_512"] = fixed_costs(512, baseline)
-    at_256 = next(r for r in results["resolutions"] if r["resolution"] == 256)
-    base_db = next(r["psnr_person"] for r in at_256["rows"] if r["name"] == BASELINE)
-    equal = cheapest_meeting(at_256["rows"], base_db)
-    results["generate"] = generate_throughput(256, {BASELINE: baseline, "paper preset": paper_render,
-                                                    f"{equal['name']} (equal quality)": equal["render"]}, 4)
-    save()
+            measured = measure_resolution(resolution, count, args, progress)
+            if measured is not None:
+                results["resolutions"].append(measured)
+                save()
+    if args.references_only:
+        print(f"references cached in {args.out / 'cache'}")
+        return
+    if not args.skip_costs:
+        results.update(measure_costs(results))
+        save()
     for result in results["resolutions"]:
         print_table(result["rows"], result["resolution"])
         print("\n".join(summarise(result, args.target_db)))
-    print_costs(results)
+    if not args.skip_costs:
+        print_costs(results)
     print(f"\nwrote {args.out}/results.json, quality_*.png, samples_*.png")
+
+
+def measure_costs(results: dict) -> dict:
+    """Fixed costs at every resolution, the baseline's 512² sample and ``generate``'s throughput
+    at 256² for the baseline, the paper preset and the cheapest setting of the baseline's
+    quality (at 256², or the first resolution measured)."""
+    paper_render = load_render("paper")
+    baseline = next(s.render for s in setting_families(True) if s.name == BASELINE)
+    at = next((r for r in results["resolutions"] if r["resolution"] == 256), results["resolutions"][0])
+    base_db = next(r["psnr_person"] for r in at["rows"] if r["name"] == BASELINE)
+    equal = cheapest_meeting(at["rows"], base_db)
+    return {"fixed_costs": [fixed_costs(r, paper_render) for r in RESOLUTIONS],
+            "baseline_512": fixed_costs(512, baseline),
+            "generate": generate_throughput(256, {BASELINE: baseline, "paper preset": paper_render,
+                                                  f"{equal['name']} (equal quality)": equal["render"]}, 4)}
 
 
 def print_costs(results: dict) -> None:

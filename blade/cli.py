@@ -105,6 +105,11 @@ def _add_eval_args(parser: argparse.ArgumentParser, trainer: str, report: str) -
 
 def add_eval_tz_args(parser: argparse.ArgumentParser) -> None:
     _add_eval_args(parser, "train-tz", "eval")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="test-time averaging, e.g. --set data.test_time.mirror=true "
+                             "--set 'data.test_time.box_scales=[1.15,1.25,1.35]' (default: the checkpoint's)")
+    parser.add_argument("--train-data", default=None, metavar="DIR",
+                        help="dataset whose train split gives the constant baseline (default: --data)")
 
 
 def run_eval_tz(args: argparse.Namespace) -> int:
@@ -112,7 +117,8 @@ def run_eval_tz(args: argparse.Namespace) -> int:
     from blade.eval_tz import eval_tz, markdown
 
     report = eval_tz(args.checkpoint, args.data, args.split, args.out, batch_size=args.batch_size,
-                     num_workers=args.workers, device=args.device, limit=args.limit)
+                     num_workers=args.workers, device=args.device, limit=args.limit,
+                     overrides=args.overrides, train_data=args.train_data)
     print(markdown(report))
     print(f"written to {report['out_dir']}")
     return 0

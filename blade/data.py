@@ -221,10 +221,21 @@ def photometric_augment(image: torch.Tensor, cfg: AugmentConfig, gen: torch.Gene
 
 # --- examples and the stream -------------------------------------------------------------------
 
+def tz_views(rgb: np.ndarray, seg: np.ndarray, cfg: DataConfig) -> torch.Tensor:
+    """(V, 3, S, S) crops of ``cfg.test_time``: one per box scale (``cfg.bbox_scale`` when none
+    is given), then the same mirrored when ``mirror``."""
+    scales = cfg.test_time.box_scales or [cfg.bbox_scale]
+    crops = [crop_resize(rgb, person_box(seg, scale), cfg.crop_size) for scale in scales]
+    if cfg.test_time.mirror:
+        crops += [torch.flip(crop, dims=[-1]) for crop in crops]
+    return torch.stack(crops)
+
+
 def make_example(sample: dict, cfg: DataConfig, gen: torch.Generator | None) -> dict:
     """One training/eval example: image (3, S, S) in [0, 1], tz (m), f_px, K (3, 3), box (x0, y0, side).
 
-    With a generator (training), ``cfg.crop_jitter`` and ``cfg.augment`` apply when enabled."""
+    With a generator (training), ``cfg.crop_jitter`` and ``cfg.augment`` apply when enabled.
+    Without (evaluation), ``cfg.test_time`` adds ``views`` (V, 3, S, S) when enabled."""
     jitter = cfg.crop_jitter if gen is not None and cfg.crop_jitter.enabled else None
     box = person_box(sample["seg"], cfg.bbox_scale)
     if jitter is not None:
@@ -235,11 +246,14 @@ def make_example(sample: dict, cfg: DataConfig, gen: torch.Generator | None) -> 
     if gen is not None and cfg.augment.enabled:
         image = photometric_augment(image, cfg.augment, gen)
     labels = sample["labels"]
-    return {"key": sample["key"], "image": image,
-            "tz": torch.tensor(labels.tz, dtype=torch.float32),
-            "f_px": torch.tensor(labels.camera.f_px, dtype=torch.float32),
-            "K": torch.tensor(labels.camera.K, dtype=torch.float32),
-            "box": torch.tensor([box.x0, box.y0, box.side], dtype=torch.float32)}
+    example = {"key": sample["key"], "image": image,
+               "tz": torch.tensor(labels.tz, dtype=torch.float32),
+               "f_px": torch.tensor(labels.camera.f_px, dtype=torch.float32),
+               "K": torch.tensor(labels.camera.K, dtype=torch.float32),
+               "box": torch.tensor([box.x0, box.y0, box.side], dtype=torch.float32)}
+    if gen is None and cfg.test_time.enabled:
+        example["views"] = tz_views(sample["rgb"], sample["seg"], cfg)
+    return example
 
 
 def jittered_box(box: CropBox, mask_side: int, jitter, gen: torch.Generator) -> CropBox:

@@ -25,6 +25,7 @@ from blade.devices import pick_device
 from blade.metrics import depth_error, inverse_depth_error
 from blade.report import ReportWriter, default_report_dir, fmt, markdown_table, model_vs_constant_table
 from blade.tasks.tz import TZ
+from blade.train_config import TrainConfig, load_train_config
 
 # metres; the last includes its top. 0.1-0.3: Tz below the 0.3 m sphere radius, where a close
 # camera aims above the pelvis (the paper's bands start at 0.3 m).
@@ -84,8 +85,17 @@ def predict(model: torch.nn.Module, stream: TzStream, num_workers: int, device: 
 def markdown(report: dict) -> str:
     """The report's tables as Markdown (errors: E_Tz in m, E_1/Tz in 1/m)."""
     title = (f"# F^Tz on split `{report['split']}` ({report['num_samples']} samples)\n\n"
-             f"Constant baseline: Tz = {fmt(report['constant_tz'])} m (from the train split).\n\n")
+             f"Constant baseline: Tz = {fmt(report['constant_tz'])} m (from the train split).\n\n"
+             + test_time_line(report.get("test_time") or {}))
     return title + model_vs_constant_table(report, METRICS)
+
+
+def test_time_line(test_time: dict) -> str:
+    """A Markdown line naming the test-time averaging of a report ("" when there was none)."""
+    views = [f"crops of {', '.join(f'{s:g}' for s in test_time['box_scales'])} x the mask box"
+             ] if test_time.get("box_scales") else []
+    views += ["mirrored"] if test_time.get("mirror") else []
+    return f"Test-time averaging (geometric mean): {', '.join(views)}.\n\n" if views else ""
 
 
 def scatter_plot(tz: np.ndarray, tz_gt: np.ndarray, constant: float):
@@ -119,26 +129,48 @@ def _write_outputs(out: Path, report: dict, keys: list[str], tz: np.ndarray, tz_
     return writer
 
 
+TEST_TIME_KEYS = "data.test_time."
+"""The only config keys ``eval_tz``'s overrides may set (the rest define the trained model)."""
+
+
+def with_test_time(cfg: TrainConfig, overrides: list[str] | None) -> TrainConfig:
+    """The checkpoint's config with ``data.test_time.*=value`` overrides (ConfigError otherwise)."""
+    if not overrides:
+        return cfg
+    for assignment in overrides:
+        if not assignment.startswith(TEST_TIME_KEYS):
+            raise ConfigError(f"eval-tz --set {assignment!r}: only {TEST_TIME_KEYS}* (mirror, box_scales) "
+                              "can change at evaluation; the rest is the trained model's")
+    return load_train_config(cfg, overrides)
+
+
 def eval_tz(checkpoint: str | Path, data_dir: str | Path | None, split: str = "test",
             out_dir: str | Path | None = None, *, source: SampleSource | None = None,
             batch_size: int | None = None, num_workers: int = 0, device: str = "auto",
-            limit: int | None = None) -> dict:
+            limit: int | None = None, overrides: list[str] | None = None,
+            train_data: str | Path | None = None) -> dict:
     """Evaluate a checkpoint on ``split`` (its first ``limit`` samples); writes the report files
     and returns the report.
 
-    ``out_dir`` defaults to ``RUN/eval/{split}-step_N[-firstLIMIT]`` in the checkpoint's run folder."""
+    ``overrides``: ``data.test_time.*=value`` (test-time averaging; default: the checkpoint's).
+    ``train_data``: the dataset whose train split gives the constant baseline (default: the
+    evaluated one, e.g. a separate validation set's training data). ``out_dir`` defaults to
+    ``RUN/eval/{split}-step_N[-firstLIMIT]`` in the checkpoint's run folder."""
     if limit is not None and limit < 1:
         raise ConfigError(f"--limit must be at least 1, got {limit}")
     model, cfg = load_trained_model(checkpoint, TZ)
+    cfg = with_test_time(cfg, overrides)
     source = source or ShardSource(data_dir)
     data_cfg = cfg.data.model_copy(update={"batch_size": batch_size or cfg.data.batch_size})
     stream = TzStream(source, split, data_cfg, train=False)
     keys, tz, tz_gt = predict(model, stream, num_workers, pick_device(device), limit)
-    train_tz = split_tz_values(source, cfg.data.train_split)
+    train_tz = split_tz_values(ShardSource(train_data) if train_data else source, cfg.data.train_split)
     if train_tz.size == 0:
-        raise DatasetError(f"no {cfg.data.train_split!r} samples for the constant baseline")
+        raise DatasetError(f"no {cfg.data.train_split!r} samples for the constant baseline in "
+                           f"{train_data or data_dir or 'the source'} (give --train-data DIR)")
     constant = constant_baseline(train_tz)
     report = {"checkpoint": str(checkpoint), "split": split, "num_samples": len(keys), "constant_tz": constant,
+              "test_time": cfg.data.test_time.model_dump(),
               "model": error_table(tz, tz_gt), "constant": error_table(np.full_like(tz_gt, constant), tz_gt)}
     out = Path(out_dir) if out_dir else default_report_dir(checkpoint, "eval", split, limit)
     _write_outputs(out, report, keys, tz, tz_gt)

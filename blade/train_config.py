@@ -92,6 +92,27 @@ class CropJitterConfig(Strict):
     flip: float = Field(0.5, ge=0, le=1)
 
 
+class TestTimeConfig(Strict):
+    """Test-time averaging of F^Tz (evaluation and prediction, never training): Tz is the
+    geometric mean of the predictions on the person crops of side ``box_scales`` × the longer
+    mask-box side (empty: ``bbox_scale`` alone), each also mirrored when ``mirror``. Off by
+    default (one crop, as in training)."""
+
+    mirror: bool = False
+    box_scales: list[float] = Field(default_factory=list, description="crop side / longer mask-box side, each >= 1")
+
+    @field_validator("box_scales")
+    @classmethod
+    def _at_least_one(cls, value: list[float]) -> list[float]:
+        if any(scale < 1.0 for scale in value):
+            raise ValueError(f"each box scale must be >= 1 (the crop holds the whole mask), got {value}")
+        return value
+
+    @property
+    def enabled(self) -> bool:
+        return self.mirror or bool(self.box_scales)
+
+
 class DataConfig(LoopDataConfig):
     """Person crops (plus the loading keys of LoopDataConfig: batch size per process, workers, ...)."""
 
@@ -99,6 +120,7 @@ class DataConfig(LoopDataConfig):
     bbox_scale: float = Field(1.25, ge=1.0, description="square crop side / longer mask-box side")
     augment: AugmentConfig = Field(default_factory=AugmentConfig)
     crop_jitter: CropJitterConfig = Field(default_factory=CropJitterConfig)
+    test_time: TestTimeConfig = Field(default_factory=TestTimeConfig)
 
     @field_validator("crop_size")
     @classmethod

@@ -66,7 +66,7 @@ class TzPredictor:
 
     ``crop_tz(rgb, mask)``: (H, W, 3) uint8 and (H, W) person mask (non-zero = person); the crop
     is the mask's box scaled by the checkpoint's ``data.bbox_scale``, resized to its
-    ``data.crop_size``. ``sample_tz(sample)``, also the predictor's call: the same for a
+    ``data.crop_size`` (or the views of its ``data.test_time``, averaged). ``sample_tz(sample)``, also the predictor's call: the same for a
     decoded shard sample (GT mask). ``__name__`` is ``checkpoint:FILE`` (reports record it)."""
 
     def __init__(self, checkpoint: str | Path, device: str = "cpu"):
@@ -82,14 +82,11 @@ class TzPredictor:
         self.__name__ = f"checkpoint:{self.path.name}"
 
     def crop_tz(self, rgb: np.ndarray, mask: np.ndarray) -> float:
-        import torch
+        from blade.data import tz_views
+        from blade.tasks.tz import TZ
 
-        from blade.data import crop_resize, person_box
-
-        box = person_box(np.asarray(mask).astype(np.uint8), self.cfg.data.bbox_scale)
-        crop = crop_resize(rgb, box, self.cfg.data.crop_size)
-        with torch.no_grad():
-            return float(self.model(crop[None].to(self.device))[0])
+        views = tz_views(rgb, np.asarray(mask).astype(np.uint8), self.cfg.data)
+        return float(TZ.predict_views(self.model, views[None], self.device)[0])
 
     def sample_tz(self, sample: dict) -> float:
         return self.crop_tz(sample["rgb"], sample["seg"])

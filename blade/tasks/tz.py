@@ -58,8 +58,18 @@ class TzTask:
 
     @torch.no_grad()
     def predict(self, model: nn.Module, batch: dict, device: torch.device) -> torch.Tensor:
-        """Predicted Tz (B,) in metres, on the CPU, float64 (model in eval mode)."""
+        """Predicted Tz (B,) in metres, on the CPU, float64 (model in eval mode): of ``views``
+        (B, V, 3, S, S) when the batch has them (test-time averaging), else of ``image``."""
+        if "views" in batch:
+            return self.predict_views(model, batch["views"], device)
         return model(batch["image"].to(device)).cpu().double()
+
+    @torch.no_grad()
+    def predict_views(self, model: nn.Module, views: torch.Tensor, device: torch.device) -> torch.Tensor:
+        """Geometric mean over V of the Tz (m) predicted on views (B, V, 3, S, S): (B,) float64."""
+        batch, count = views.shape[:2]
+        tz = model(views.flatten(0, 1).to(device)).cpu().double().view(batch, count)
+        return tz[:, 0] if count == 1 else tz.log().mean(dim=1).exp()
 
 
 TZ = TzTask()

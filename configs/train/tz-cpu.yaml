@@ -34,6 +34,12 @@ data:
   shuffle_buffer: 64
   augment:
     enabled: false
+  # Geometric crop jitter (scale x U(0.85, 1.15), shift 3 % of a side, mirror p = 0.5): over
+  # three seeds E_1/Tz 0.624 +- 0.036x the constant against 0.641 +- 0.063x without (README).
+  crop_jitter:
+    enabled: true
+    scale: 0.15
+    shift: 0.03
 optim:
   lr_backbone: 3.0e-4
   lr_head: 1.0e-3
