@@ -94,3 +94,26 @@ def test_views_of_a_whole_image_box_when_no_person_is_visible():
     cfg = _cfg("data.test_time.box_scales=[1.1,1.3]")
     views = tz_views(np.zeros((40, 60, 3), np.uint8), np.zeros((40, 60), np.uint8), cfg)
     assert views.shape == (2, 3, cfg.crop_size, cfg.crop_size) and torch.equal(views[0], views[1])
+
+
+def test_runs_table_gives_mean_and_spread_over_runs(tmp_path, capsys):
+    import json
+
+    from tools.tz_runs_table import main as runs_table
+
+    for run, (model, constant) in enumerate(((0.5, 1.0), (0.7, 1.0), (0.9, 1.5))):
+        for variant in ("mirror", "none"):
+            folder = tmp_path / "val" / variant / f"seed{run}"
+            folder.mkdir(parents=True)
+            scale = 0.9 if variant == "mirror" else 1.0
+            cell = lambda v: {"mean": v, "median": v / 2}  # noqa: E731
+            report = {"model": {"all": {"E_Tz": cell(0.1), "E_1/Tz": cell(model * scale)}},
+                      "constant": {"all": {"E_Tz": cell(0.2), "E_1/Tz": cell(constant)}}}
+            (folder / "tz_eval.json").write_text(json.dumps(report))
+    runs_table([str(tmp_path / "val" / "none" / f"seed{run}") for run in range(3)])
+    rows = capsys.readouterr().out.splitlines()
+    assert rows[-1].startswith("| mean ± std |") and "0.6 ± 0.1" in rows[-1]  # ratios 0.5, 0.7, 0.6
+    runs_table(["--variants", str(tmp_path / "val")])
+    rows = capsys.readouterr().out.splitlines()
+    assert rows[2].startswith("| mirror | 3 | 0.45 / 0.63 / 0.54 | 0.54 ± 0.09 |"), rows
+    assert rows[3].startswith("| none | 3 | 0.5 / 0.7 / 0.6 | 0.6 ± 0.1 |"), rows

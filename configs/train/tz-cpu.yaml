@@ -40,6 +40,13 @@ data:
     enabled: true
     scale: 0.15
     shift: 0.03
+  # Test-time averaging, chosen on the separate cpu-study-val set (300 fresh draws) among six
+  # settings: the widest, five boxes of 1.05-1.45 x the mask box and their mirrors (E_1/Tz
+  # 0.628x the constant over three runs on val, against 0.657x with one crop; on test 0.613x
+  # against 0.650x, README).
+  test_time:
+    mirror: true
+    box_scales: [1.05, 1.15, 1.25, 1.35, 1.45]
 optim:
   lr_backbone: 3.0e-4
   lr_head: 1.0e-3
