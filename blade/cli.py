@@ -61,11 +61,11 @@ def add_train_tz_args(parser: argparse.ArgumentParser) -> None:
 def run_train_tz(args: argparse.Namespace) -> int:
     """Train (or resume) F^Tz; the loop prints the summary (steps, time, loss, checkpoint)."""
     from blade.data import ShardSource
-    from blade.tasks.tz import TZ
+    from blade.tasks.tz import TZ, tz_task
     from blade.training import train
 
     cfg = TZ.load_config(args.config, args.overrides)
-    train(TZ, cfg, ShardSource(args.data), args.out)
+    train(tz_task(cfg), cfg, ShardSource(args.data), args.out)
     return 0
 
 

@@ -16,6 +16,18 @@ def relative_depth_loss(tz: torch.Tensor, tz_gt: torch.Tensor) -> torch.Tensor:
     return ((tz - tz_gt).abs() / tz_gt).mean()
 
 
+def inverse_depth_loss(tz: torch.Tensor, tz_gt: torch.Tensor) -> torch.Tensor:
+    """mean(|1/Tz - 1/Tz_gt|) in 1/m: the evaluation's E_1/Tz itself; ``tz``, ``tz_gt`` (B,) in m.
+
+    Against :func:`relative_depth_loss` it weighs a sample's relative error by 1/Tz (near bodies
+    count more) and leaves underestimates unbounded (relative error caps them at 1)."""
+    return (tz.reciprocal() - tz_gt.reciprocal()).abs().mean()
+
+
+TZ_LOSSES = {"relative": relative_depth_loss, "inverse_depth": inverse_depth_loss}
+"""F^Tz's losses by their config name (``loss.kind``)."""
+
+
 # --- F^pose (BLADE Sec. 3: L = 1 L_shape + 1 L_pose + 5 L_joint + 5 L_vert) ---------------------
 
 GEODESIC_CLAMP = 1.0 - 1e-6

@@ -10,7 +10,7 @@ raise ``ConfigError`` naming the key (same helpers and messages as the dataset c
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -137,6 +137,13 @@ class OptimConfig(LoopOptimConfig):
     lr_head: float = Field(5e-5, gt=0, description="neck, conv interface, decoder, output")
 
 
+class TzLossConfig(Strict):
+    """F^Tz's loss (:data:`blade.losses.TZ_LOSSES`): ``relative`` mean |Tz - Tz_gt| / Tz_gt
+    (BLADE's), or ``inverse_depth`` mean |1/Tz - 1/Tz_gt| (1/m, the E_1/Tz metric)."""
+
+    kind: Literal["relative", "inverse_depth"] = "relative"
+
+
 class TrainConfig(RunConfig):
     """One F^Tz training run (steps are optimiser steps)."""
 
@@ -144,6 +151,7 @@ class TrainConfig(RunConfig):
     model: ModelConfig = Field(default_factory=ModelConfig)
     data: DataConfig = Field(default_factory=DataConfig)
     optim: OptimConfig = Field(default_factory=OptimConfig)
+    loss: TzLossConfig = Field(default_factory=TzLossConfig)
 
 
 def validate_train_config(data: dict[str, Any], source: str = "training config") -> TrainConfig:

@@ -1,6 +1,6 @@
 """Training of F^Tz: the Tz task (:mod:`blade.tasks.tz`) on the shared loop (:mod:`blade.training`).
 
-Loss mean(|Tz - Tz_gt| / Tz_gt) with AdamW, resumable, single or multi-GPU; the run folder's
+Loss ``loss.kind`` of the config (BLADE's mean |Tz - Tz_gt| / Tz_gt by default) with AdamW, resumable, single or multi-GPU; the run folder's
 layout and the resume rules are :mod:`blade.training`'s.
 """
 from __future__ import annotations
@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from blade.data import SampleSource, ShardSource
-from blade.tasks.tz import TZ
+from blade.tasks.tz import TZ, tz_task
 from blade.train_config import TrainConfig
 from blade.training import train
 
@@ -21,4 +21,4 @@ def train_tz(config: str | Path | TrainConfig | dict, data_dir: str | Path | Non
     ``config``: preset name, YAML path, mapping or TrainConfig; ``overrides``: ``key=value``;
     ``source`` replaces the shards of ``data_dir`` (in-memory samples in tests and benchmarks)."""
     cfg = TZ.load_config(config, overrides)
-    return train(TZ, cfg, source or ShardSource(data_dir), out_dir).checkpoint
+    return train(tz_task(cfg), cfg, source or ShardSource(data_dir), out_dir).checkpoint

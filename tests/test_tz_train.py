@@ -16,8 +16,9 @@ from blade.cli import main as blade_main
 from blade.eval_tz import constant_baseline, eval_tz
 from blade.models.tz_net import TzNet
 from blade.train_config import load_train_config
-from blade.losses import relative_depth_loss
-from blade.tasks.tz import TZ
+from blade.losses import inverse_depth_loss, relative_depth_loss
+from blade.metrics import inverse_depth_error
+from blade.tasks.tz import TZ, tz_task
 from blade.train_tz import train_tz
 from blade.training import build_optimizer
 from tests.helpers import fake_labels
@@ -111,6 +112,30 @@ def test_few_steps_lower_the_loss(cfg):
     assert losses[-1] < 0.7 * losses[0], losses
 
 
+def test_inverse_depth_loss_is_the_evaluated_error_and_does_not_cap_underestimates():
+    gen = torch.Generator().manual_seed(0)
+    tz_gt = 0.1 + 9.9 * torch.rand(64, generator=gen)
+    tz = 0.1 + 9.9 * torch.rand(64, generator=gen)
+    assert inverse_depth_loss(tz, tz_gt).item() == pytest.approx(inverse_depth_error(tz, tz_gt).mean().item(), rel=1e-6)
+    far, near_guess = torch.tensor([5.0]), torch.tensor([0.05])  # a 5 m body guessed at 5 cm
+    assert relative_depth_loss(near_guess, far).item() < 1.0
+    assert inverse_depth_loss(near_guess, far).item() == pytest.approx(19.8)
+
+
+@pytest.mark.parametrize("kind, loss", [("relative", relative_depth_loss), ("inverse_depth", inverse_depth_loss)])
+def test_the_configured_loss_is_the_one_minimised(kind, loss):
+    config = load_train_config("tz-tiny", [f"loss.kind={kind}"])
+    torch.manual_seed(0)
+    model = TzNet(config.model)
+    batch = next(iter(TzStream(memory_source(), "train", config.data, train=False)))
+    value, _ = tz_task(config).step(model, batch, torch.device("cpu"))
+    with torch.no_grad():
+        expected = loss(model(batch["image"]), batch["tz"])
+    assert value.item() == pytest.approx(expected.item(), rel=1e-6)
+    assert TZ.step(model, batch, torch.device("cpu"))[0].item() == \
+        pytest.approx(relative_depth_loss(model(batch["image"]), batch["tz"]).item(), rel=1e-6)
+
+
 def _losses(run_dir):
     with open(run_dir / "metrics.csv") as handle:
         return {int(r["step"]): float(r["loss"]) for r in csv.DictReader(handle)}
@@ -140,11 +165,14 @@ def test_resume_with_a_different_config_is_refused(tmp_path):
     train_tz("tz-tiny", None, tmp_path, ["steps=1"], source=source)
     with pytest.raises(ConfigError, match="optim.lr_head"):
         train_tz("tz-tiny", None, tmp_path, ["steps=2", "optim.lr_head=0.5"], source=source)
+    with pytest.raises(ConfigError, match="loss.kind"):
+        train_tz("tz-tiny", None, tmp_path, ["steps=2", "loss.kind=inverse_depth"], source=source)
 
 
 @pytest.mark.parametrize("override, key", [("model.hiden_size=8", "model.hiden_size"),
                                            ("data.crop_size=50", "data.crop_size"),
                                            ("optim.lr_head=-1", "optim.lr_head"),
+                                           ("loss.kind=l2", "loss.kind"),
                                            ("stepz=3", "stepz")])
 def test_bad_training_config_names_the_key(override, key, tmp_path):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):

@@ -2,8 +2,8 @@
 
 Model: :class:`blade.models.tz_net.TzNet` (crops (B, 3, S, S) in [0, 1] -> Tz (B,) m).
 Examples: :func:`blade.data.make_example` (mask box × ``data.bbox_scale``, resized to
-``data.crop_size``), batched by :class:`blade.data.TzStream`. Loss:
-:func:`blade.losses.relative_depth_loss`. Parameter groups: "head" (neck, conv interface,
+``data.crop_size``), batched by :class:`blade.data.TzStream`. Loss: ``loss.kind``
+of the config (:data:`blade.losses.TZ_LOSSES`; BLADE's relative depth error by default). Parameter groups: "head" (neck, conv interface,
 decoder, output; ``optim.lr_head``) then "backbone" (DINOv2; ``optim.lr_backbone``, absent
 when frozen). Evaluation metrics: :mod:`blade.eval_tz`.
 """
@@ -16,15 +16,19 @@ import torch
 from torch import nn
 
 from blade.data import SampleSource, TzStream
-from blade.losses import relative_depth_loss
-from blade.train_config import OptimConfig, TrainConfig, load_train_config, validate_train_config
+from blade.losses import TZ_LOSSES
+from blade.train_config import OptimConfig, TzLossConfig, TrainConfig, load_train_config, validate_train_config
 
 
 class TzTask:
-    """The F^Tz task (see the module docstring); use the instance :data:`TZ`."""
+    """The F^Tz task (see the module docstring): :func:`tz_task` for a config's loss, or the
+    instance :data:`TZ` (the default loss) where nothing is trained."""
 
     name = "tz"
     loss_parts: tuple[str, ...] = ()
+
+    def __init__(self, loss: TzLossConfig | None = None):
+        self.loss = TZ_LOSSES[(loss or TzLossConfig()).kind]
 
     def load_config(self, config: str | Path | dict | TrainConfig,
                     overrides: list[str] | None = None) -> TrainConfig:
@@ -54,7 +58,7 @@ class TzTask:
 
     def step(self, model: nn.Module, batch: dict, device: torch.device) -> tuple[torch.Tensor, dict]:
         tz = model(batch["image"].to(device, non_blocking=True))
-        return relative_depth_loss(tz.float(), batch["tz"].to(device)), {}
+        return self.loss(tz.float(), batch["tz"].to(device)), {}
 
     @torch.no_grad()
     def predict(self, model: nn.Module, batch: dict, device: torch.device) -> torch.Tensor:
@@ -73,3 +77,8 @@ class TzTask:
 
 
 TZ = TzTask()
+
+
+def tz_task(cfg: TrainConfig) -> TzTask:
+    """The task that trains ``cfg`` (its ``loss.kind``)."""
+    return TzTask(cfg.loss)
