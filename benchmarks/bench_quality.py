@@ -2,7 +2,7 @@
 converged reference, for each render setting family, at 128² and 256² (and 512² unless --quick).
 
     python -m benchmarks.bench_quality [--quick] [--resolutions 512] [--samples N] [--skip-costs]
-        [--references-only --threads 1] [--out out/bench_quality]
+        [--references-only --threads 1] [--only SETTING ...] [--out out/bench_quality]
 
 Samples: a fixed set of the paper distribution, half near (camera closer than 1.2 m) and half
 far, each under another HDRI and pose. Settings: RenderConfig's defaults (4 bounces, a 256²
@@ -82,9 +82,23 @@ def setting_families(quick: bool) -> list[Setting]:
     big_map = {"denoise": True, "world_map_resolution": 1024}
     settings += [Setting("spp + denoise, 1024² map", str(n), {**big_map, "samples": n})
                  for n in (8, 16, 24, 32, 64)]
+    fast_spp = (4, 8, 16) if quick else (4, 8, 12, 16, 20, 24)
     settings += [Setting("spp + fast-prefilter denoise, 1024² map", str(n),
-                         {**big_map, "samples": n, "denoise_prefilter": "fast"}) for n in (4, 8, 16)]
+                         {**big_map, "samples": n, "denoise_prefilter": "fast"}) for n in fast_spp]
     return settings
+
+
+def chosen_settings(quick: bool, only: list[str] | None) -> list[Setting]:
+    """The settings a run measures: every family's (``quick``: fewer), or with ``only`` just
+    those named (``family: label`` of the full list) and the baseline; presets are added by
+    the caller. An unknown name raises ``SystemExit`` listing the known ones."""
+    if not only:
+        return setting_families(quick)
+    known = {s.name: s for s in setting_families(False)}
+    unknown = [name for name in only if name not in known]
+    if unknown:
+        raise SystemExit(f"error: --only: unknown setting {unknown[0]!r}; known: " + "; ".join(known))
+    return [known[name] for name in dict.fromkeys([BASELINE, *only])]
 
 
 def preset_settings() -> list[Setting]:
@@ -406,7 +420,7 @@ def measure_resolution(resolution: int, count: int, args, progress) -> dict | No
     progress.update(1)
     if args.references_only:
         return None
-    settings = [*setting_families(args.quick), *preset_settings()]
+    settings = [*chosen_settings(args.quick, args.only), *preset_settings()]
     rows, kept = {}, {}
     for size in dict.fromkeys(world_map(s) for s in settings):  # one scene per map size
         if renderer.cfg.render.world_map_resolution != size:
@@ -459,6 +473,9 @@ def main(argv=None) -> None:
     parser.add_argument("--references-only", action="store_true",
                         help="render and cache the references, time nothing (e.g. beside other work)")
     parser.add_argument("--threads", type=int, default=0, help="Cycles threads (0: all cores; timings assume all)")
+    parser.add_argument("--only", nargs="+", metavar="SETTING", default=None,
+                        help="measure only these settings ('family: label', e.g. 'spp + denoise: 16'), "
+                             "the baseline and the presets (default: all)")
     parser.add_argument("--reference-spp", type=int, default=1024)
     parser.add_argument("--target-db", type=float, default=35.0, help="quality target, PSNR on the person")
     parser.add_argument("--out", type=Path, default=OUT)
@@ -466,7 +483,8 @@ def main(argv=None) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     count = args.samples or (4 if args.quick else 6)
     resolutions = args.resolutions or ((128, 256) if args.quick else RESOLUTIONS)
-    renders = count * (1 if args.references_only else len(setting_families(args.quick)) + 3) + 1
+    settings = chosen_settings(args.quick, args.only)
+    renders = count * (1 if args.references_only else len(settings) + 3) + 1
     results = {"quick": args.quick, "target_db": args.target_db, "resolutions": []}
 
     def save() -> None:  # after each stage: an interrupted run keeps what it measured
