@@ -81,3 +81,16 @@ def test_quality_measures_count_only_the_masked_pixels():
     assert ssim(ref, ref, mask) == pytest.approx(1.0) and ssim(image, ref) < 0.5
     rows, cols = crop_box(mask)
     assert rows.start <= 8 and rows.stop >= 16 and cols.start <= 8 and cols.stop >= 16
+
+
+def test_bench_quality_only_measures_the_named_settings_and_the_baseline():
+    from benchmarks.bench_quality import BASELINE, chosen_settings
+
+    quick, full = ([s.name for s in chosen_settings(q, None)] for q in (True, False))
+    assert BASELINE in quick and "spp + fast-prefilter denoise, 1024² map: 20" in set(full) - set(quick)
+    picked = chosen_settings(True, ["spp + fast-prefilter denoise, 1024² map: 20", BASELINE])
+    assert [s.name for s in picked] == [BASELINE, "spp + fast-prefilter denoise, 1024² map: 20"]
+    assert picked[1].render == {"denoise": True, "world_map_resolution": 1024, "samples": 20,
+                                "denoise_prefilter": "fast"}
+    with pytest.raises(SystemExit, match="--only: unknown setting 'spp: 3'"):
+        chosen_settings(True, ["spp: 3"])
