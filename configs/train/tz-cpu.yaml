@@ -1,5 +1,6 @@
-# F^Tz on two CPU cores in under 30 minutes: a 6-layer 96-wide ViT/14 trained from scratch on
-# 112 px crops (benchmarks/bench_tz.py measures the throughput this budget assumes).
+# F^Tz on two CPU cores: a 6-layer 96-wide ViT/14 trained from scratch on 112 px crops, 4,800
+# steps (21-24 min alone on the 2-core machines of earlier sessions, ~43 min on a slower one;
+# benchmarks/bench_tz.py measures the throughput).
 # Photometric augmentation is off: at this budget the model underfits (train and test errors
 # match), and with augmentation E_1/Tz on the test split was 0.73x the constant, without 0.64x
 # (2,400 steps on cpu-study); tz-vits keeps it on.
@@ -47,6 +48,12 @@ data:
   test_time:
     mirror: true
     box_scales: [1.05, 1.15, 1.25, 1.35, 1.45]
+# The loss is the evaluated E_1/Tz itself, mean |1/Tz - 1/Tz_gt| (BLADE's relative error caps an
+# underestimate at 1, so far bodies guessed near cost little): over three seeds E_1/Tz on the
+# separate cpu-study-val set 0.537 +- 0.009x the constant against 0.628 +- 0.021x with the
+# relative loss (chosen there); on test 0.441 +- 0.017x against 0.613 +- 0.047x (README).
+loss:
+  kind: inverse_depth
 optim:
   lr_backbone: 3.0e-4
   lr_head: 1.0e-3
