@@ -1,7 +1,8 @@
 """Training of F^Tz: the Tz task (:mod:`blade.tasks.tz`) on the shared loop (:mod:`blade.training`).
 
-Loss ``loss.kind`` of the config (BLADE's mean |Tz - Tz_gt| / Tz_gt by default) with AdamW, resumable, single or multi-GPU; the run folder's
-layout and the resume rules are :mod:`blade.training`'s.
+Loss: the config's ``loss.kind`` (BLADE's mean |Tz - Tz_gt| / Tz_gt by default), AdamW,
+resumable, single or multi-GPU; the run folder's layout and the resume rules are
+:mod:`blade.training`'s.
 """
 from __future__ import annotations
 

@@ -2,10 +2,10 @@
 
 Model: :class:`blade.models.tz_net.TzNet` (crops (B, 3, S, S) in [0, 1] -> Tz (B,) m).
 Examples: :func:`blade.data.make_example` (mask box × ``data.bbox_scale``, resized to
-``data.crop_size``), batched by :class:`blade.data.TzStream`. Loss: ``loss.kind``
-of the config (:data:`blade.losses.TZ_LOSSES`; BLADE's relative depth error by default). Parameter groups: "head" (neck, conv interface,
-decoder, output; ``optim.lr_head``) then "backbone" (DINOv2; ``optim.lr_backbone``, absent
-when frozen). Evaluation metrics: :mod:`blade.eval_tz`.
+``data.crop_size``), batched by :class:`blade.data.TzStream`. Loss: the config's
+``loss.kind`` (:data:`blade.losses.TZ_LOSSES`; BLADE's relative depth error by default).
+Parameter groups: "head" (neck, conv interface, decoder, output; ``optim.lr_head``) then
+"backbone" (DINOv2; ``optim.lr_backbone``, absent when frozen). Evaluation metrics: :mod:`blade.eval_tz`.
 """
 from __future__ import annotations
 
