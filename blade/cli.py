@@ -60,12 +60,9 @@ def add_train_tz_args(parser: argparse.ArgumentParser) -> None:
 
 def run_train_tz(args: argparse.Namespace) -> int:
     """Train (or resume) F^Tz; the loop prints the summary (steps, time, loss, checkpoint)."""
-    from blade.data import ShardSource
-    from blade.tasks.tz import TZ, tz_task
-    from blade.training import train
+    from blade.train_tz import train_tz
 
-    cfg = TZ.load_config(args.config, args.overrides)
-    train(tz_task(cfg), cfg, ShardSource(args.data), args.out)
+    train_tz(args.config, args.data, args.out, args.overrides)
     return 0
 
 
