@@ -19,8 +19,8 @@ Cycles' own render call (scene sync, path tracing, denoising, EXR write), each r
 by another sample's, so the body mesh is uploaded every time as in ``generate``.
 
 Also measured: the fixed cost per sample at 128, 256 and 512 px (everything outside Cycles'
-render call: sampling, placing, labels, encoding; and Cycles' own fixed part, its time at one
-sample per pixel) as a share of the sample's wall time at the paper preset's setting, and the
+render call: sampling, placing, labels, encoding; and Cycles' own fixed part, the intercept of
+its time over samples per pixel, with its whole 1-spp time as an upper bound) as a share of the sample's wall time at the paper preset's setting, and the
 throughput of ``generate`` for the baseline, the paper preset and the cheapest setting of
 the baseline's quality (one worker x all threads; the last also as 2 workers x 1 thread).
 
@@ -272,34 +272,39 @@ def sweep(renderer: SampleRenderer, indices: list[int], refs: dict, settings: li
 
 
 def fixed_costs(resolution: int, render: dict, count: int = 2) -> dict:
-    """Seconds per sample outside Cycles' render call, Cycles' time at 1 spp (its fixed part:
-    sync, mesh upload, one sample, EXR write) and at ``render``, and their shares of a sample's
-    wall time, over ``count`` samples, after one warm-up render of each (which builds the
-    HDRI's importance map, as a worker does once per HDRI and process)."""
+    """Seconds per sample outside Cycles' render call, Cycles' own fixed part and its time at
+    ``render``, and their shares of a sample's wall time, over ``count`` samples, after one
+    warm-up render of each (which builds the HDRI's importance map, as a worker does once per
+    HDRI and process).
+
+    Cycles' fixed part (scene sync, mesh upload and BVH build, film and EXR write) is the
+    intercept of its time over samples per pixel, without denoising: t(1) - (t(4) - t(1)) / 3.
+    Its time at 1 spp, which also traces one sample, is kept as an upper bound."""
     from bedlamcc.annotate import make_labels
     from bedlamcc.shards import encode_sample
 
     renderer = SampleRenderer(paper_config(resolution, render.get("world_map_resolution", DEFAULT_WORLD_MAP)))
     for index in range(count):  # a worker builds each HDRI's map once in its life: not per sample
         renderer.render(index, {"samples": 1, "denoise": False})
-    outside, one_spp, full = [], [], []
+    outside, one_spp, four_spp, full = [], [], [], []
     for index in range(count):
         start = time.perf_counter()
         spec, mesh, pose = renderer.place(index)
         placing = time.perf_counter() - start
-        _, seconds_one = renderer.render(index, {"samples": 1, "denoise": False})
+        one_spp.append(renderer.render(index, {"samples": 1, "denoise": False})[1])
+        four_spp.append(renderer.render(index, {"samples": 4, "denoise": False})[1])
         images, seconds = renderer.render(index, render)
         start = time.perf_counter()
         labels = make_labels(renderer.cfg, spec, mesh, pose, images.seg, images.depth, renderer.state["renderer"].device)
         encode_sample(images.rgb, images.depth, images.seg, labels)
         outside.append(placing + time.perf_counter() - start)
-        one_spp.append(seconds_one)
         full.append(seconds)
-    out, fixed, cycles = (float(np.mean(v)) for v in (outside, one_spp, full))
+    out, one, four, cycles = (float(np.mean(v)) for v in (outside, one_spp, four_spp, full))
+    fixed = max(0.0, one - (four - one) / 3)
     wall = out + cycles
-    return {"resolution": resolution, "outside_cycles_s": out, "cycles_1spp_s": fixed,
-            "cycles_s": cycles, "wall_s": wall, "outside_share": out / wall,
-            "fixed_share": (out + fixed) / wall}
+    return {"resolution": resolution, "outside_cycles_s": out, "cycles_fixed_s": fixed,
+            "cycles_1spp_s": one, "cycles_s": cycles, "wall_s": wall, "outside_share": out / wall,
+            "fixed_share": (out + fixed) / wall, "fixed_share_upper": (out + one) / wall}
 
 
 def generate_throughput(resolution: int, settings: dict[str, dict], samples: int) -> list[dict]:
@@ -341,6 +346,7 @@ def plot_curves(rows: list[dict], resolution: int, target_db: float, path: Path)
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FormatStrFormatter
 
     fig, ax = plt.subplots(figsize=(8.5, 5.2))
     families = list(dict.fromkeys(r["family"] for r in rows if r["family"] != "preset"))
@@ -356,6 +362,8 @@ def plot_curves(rows: list[dict], resolution: int, target_db: float, path: Path)
                     textcoords="offset points", fontsize=9)
     ax.axhline(target_db, color="grey", linestyle=":", label=f"target {target_db:g} dB")
     ax.set_xscale("log")
+    for axis_formatter in (ax.xaxis.set_major_formatter, ax.xaxis.set_minor_formatter):
+        axis_formatter(FormatStrFormatter("%g"))  # plain seconds, not 6x10^0
     ax.set_xlabel("Cycles seconds per image (CPU, 2 cores)")
     ax.set_ylabel("PSNR on the person vs reference (dB)")
     ax.set_title(f"Render cost against quality, {resolution}² paper samples")
@@ -529,8 +537,9 @@ def print_costs(results: dict) -> None:
     print("\nfixed cost per sample at the paper preset's setting (goal: <= 5 % of wall time at 256² and above)")
     for c in results["fixed_costs"]:
         print(f"  {c['resolution']}²: wall {c['wall_s']:.2f} s; outside Cycles {c['outside_cycles_s']:.3f} s "
-              f"({100 * c['outside_share']:.1f} %); with Cycles' 1-spp time {c['cycles_1spp_s']:.2f} s "
-              f"({100 * c['fixed_share']:.1f} %)")
+              f"({100 * c['outside_share']:.1f} %); with Cycles' fixed part {c['cycles_fixed_s']:.2f} s "
+              f"({100 * c['fixed_share']:.1f} %); with its whole 1-spp time {c['cycles_1spp_s']:.2f} s "
+              f"({100 * c['fixed_share_upper']:.1f} %, an upper bound)")
     before, after = results["baseline_512"], results["fixed_costs"][-1]
     print(f"512², one worker on 2 cores: {BASELINE} {1 / before['wall_s']:.4f} samples/s, paper preset "
           f"{1 / after['wall_s']:.4f} samples/s ({before['wall_s'] / after['wall_s']:.2f}x)")

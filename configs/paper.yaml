@@ -32,8 +32,9 @@ lighting:
   sun: {yaw_deg: [0.0, 360.0], pitch_deg: [-80.0, -20.0], strength: [1.0, 5.0], color: [0.8, 1.0]}
 render:
   resolution: [512, 512]
-  samples: 24                     # with the 1024² map: the person's PSNR of 64 spp + a 256² map at
-  denoise: true                   # 2.06x its speed (benchmarks/bench_quality.py, README "Render cost")
+  samples: 16                     # the cheapest setting with >= 35 dB PSNR on the person at 512²
+  denoise: true                   # (35.4 dB on 4 samples, 3.9x the speed of the 64-spp preset it
+  denoise_prefilter: fast         # replaced; benchmarks/bench_quality.py, README "Render cost")
   world_map_resolution: 1024
   device: auto
 body:

@@ -69,7 +69,7 @@ def test_plan_lists_splits_shards_and_render_settings(tmp_path):
     text = plan_text(load_config("paper"), tmp_path / "new")
     assert "2,000,000 in 4,000 shard(s) of 500" in text
     assert "train 1,800,000, val 100,000, test 100,000" in text
-    assert "512x512 px, 24 samples per pixel" in text and "device auto" in text
+    assert "512x512 px, 16 samples per pixel" in text and "device auto" in text
     assert "new folder" in text and not (tmp_path / "new").exists()
 
 
