@@ -94,3 +94,19 @@ def test_bench_quality_only_measures_the_named_settings_and_the_baseline():
                                 "denoise_prefilter": "fast"}
     with pytest.raises(SystemExit, match="--only: unknown setting 'spp: 3'"):
         chosen_settings(True, ["spp: 3"])
+
+
+def test_paper_presets_are_the_candidate_the_512_recheck_chose():
+    """The paper presets' render block is the setting README "At 512²" adopted (the cheapest
+    candidate >= 35 dB on the person): a preset changed without the benchmark fails here."""
+    from bedlamcc.config import RenderConfig, load_config
+    from benchmarks.bench_quality import PAPER_CANDIDATES, chosen_settings
+
+    def settings(render: dict) -> dict:
+        return RenderConfig.model_validate(render).model_dump(exclude={"resolution", "device", "threads"})
+
+    candidates = {s.name: settings(s.render) for s in chosen_settings(True, list(PAPER_CANDIDATES))}
+    for preset in ("paper", "paper-supplement", "released-code"):
+        render = settings(load_config(preset).render.model_dump())
+        assert [name for name, c in candidates.items() if c == render] == \
+            ["spp + fast-prefilter denoise, 1024² map: 16"], preset

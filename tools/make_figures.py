@@ -17,6 +17,9 @@ renders) into ``--work`` (resumable: a second run re-renders nothing) and writes
     pose_vs_tz.png            the same evaluation
     render_quality.png        python -m benchmarks.bench_quality --quick, only with --render-quality
     render_samples.png        (~15 min on 2 cores; references cached in out/bench_quality)
+    render_quality_512.png    the 512² re-check of the paper preset's candidates on 4 samples, only
+                              with --render-quality-512 (~10 min; ~80 more without the references
+                              cached in out/bench_quality_512)
 
 PNGs over ``MAX_BYTES`` are re-saved with a 256-colour palette (octree, dithered: smooth
 colour maps stay smooth).
@@ -125,6 +128,17 @@ def render_quality_figures(out: Path) -> list[Path]:
     return [Path(shutil.copyfile(bench_quality.OUT / a, out / b)) for a, b in copies.items()]
 
 
+def render_quality_512_figure(out: Path) -> Path:
+    """The paper preset's candidates at 512² on 4 samples (benchmarks.bench_quality's
+    PAPER_CANDIDATES, the baseline and the presets)."""
+    from benchmarks import bench_quality
+
+    folder = Path("out/bench_quality_512")
+    bench_quality.main(["--quick", "--resolutions", "512", "--samples", "4", "--skip-costs",
+                        "--out", str(folder), "--only", *bench_quality.PAPER_CANDIDATES])
+    return Path(shutil.copyfile(folder / "quality_512.png", out / "render_quality_512.png"))
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs/img"), help="where the PNGs go")
@@ -135,6 +149,8 @@ def main(argv=None) -> None:
     parser.add_argument("--pose-data", type=Path, help="dataset for pose_overlays.png (e.g. out/cpu-study)")
     parser.add_argument("--render-quality", action="store_true",
                         help="also run the render quality benchmark for render_quality.png")
+    parser.add_argument("--render-quality-512", action="store_true",
+                        help="also re-check the paper preset's candidates at 512² for render_quality_512.png")
     args = parser.parse_args(argv)
     import make_body_grid
     import make_render_figure
@@ -154,6 +170,8 @@ def main(argv=None) -> None:
         written += pose_figures(args.pose_checkpoint, args.pose_data, args.work, args.out)
     if args.render_quality:
         written += render_quality_figures(args.out)
+    if args.render_quality_512:
+        written.append(render_quality_512_figure(args.out))
     for path in written:
         print(f"{path}: {shrink_png(path) / 1000:.0f} KB")
 
