@@ -20,9 +20,11 @@ by another sample's, so the body mesh is uploaded every time as in ``generate``.
 
 Also measured: the fixed cost per sample at 128, 256 and 512 px (everything outside Cycles'
 render call: sampling, placing, labels, encoding; and Cycles' own fixed part, the intercept of
-its time over samples per pixel, with its whole 1-spp time as an upper bound) as a share of the sample's wall time at the paper preset's setting, and the
-throughput of ``generate`` for the baseline, the paper preset and the cheapest setting of
-the baseline's quality (one worker x all threads; the last also as 2 workers x 1 thread).
+its time over samples per pixel, with its whole 1-spp time as an upper bound) as a share of
+the sample's wall time at the paper preset's setting, and the throughput of ``generate`` for
+the baseline, the paper preset and the cheapest setting of the baseline's quality (one worker
+x all threads; the last also as 2 workers x 1 thread). What the fixed part is made of:
+``benchmarks.bench_render_updates``.
 
 Writes results.json (after each resolution, so an interrupted run keeps what it measured),
 quality_RES.png (the curves), samples_RES.png (person crops of one near sample) and prints the
