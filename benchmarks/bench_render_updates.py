@@ -32,12 +32,30 @@ def timed_render(write_still: bool = False) -> float:
 
 
 def part_setters(renderer: SampleRenderer, indices: list[int]) -> dict:
-    """``part -> set(index)``: the worker's setter of each scene part with sample ``index``'s values."""
+    """``part -> set(index)``: the worker's setter of each scene part with sample ``index``'s
+    values, and the lighting's world and sun values one at a time."""
+    import numpy as np
+
     worker = renderer.state["renderer"]
+    handles = worker.handles
     placed = {i: renderer.place(i) for i in indices}
+    lighting = {i: placed[i][0].lighting for i in indices}
+
+    def hdri_rotation(i: int) -> None:
+        handles.mapping.inputs["Rotation"].default_value = (0.0, 0.0, np.radians(lighting[i]["hdri_rotation_deg"]))
+
+    def hdri_strength(i: int) -> None:
+        handles.background.inputs["Strength"].default_value = lighting[i]["hdri_strength"]
+
+    def sun_strength(i: int) -> None:
+        handles.sun.data.energy = lighting[i]["sun_strength"]
+
     return {"body": lambda i: worker.set_body(placed[i][1].vertices),
             "camera": lambda i: worker.set_camera(placed[i][2].labels),
-            "lighting": lambda i: worker.set_lighting(placed[i][0].lighting),
+            "lighting": lambda i: worker.set_lighting(lighting[i]),
+            "lighting: HDRI rotation only": hdri_rotation,
+            "lighting: HDRI strength only": hdri_strength,
+            "lighting: sun strength only": sun_strength,
             "appearance": lambda i: worker.set_appearance(placed[i][0].appearance)}
 
 
@@ -73,7 +91,7 @@ def main(argv=None) -> None:
     rows = measure(args.resolution, args.repeats)
     print(f"{args.resolution}², paper preset, 1 spp without denoising: median seconds per render")
     for name, seconds in rows.items():
-        print(f"  {name:<38} {seconds:.3f}")
+        print(f"  {name:<50} {seconds:.3f}")
 
 
 if __name__ == "__main__":
