@@ -47,8 +47,8 @@ OUT = Path("out/bench_quality")
 RESOLUTIONS = (128, 256, 512)
 BASELINE = "spp + denoise: 64"
 """The paper preset's setting before this benchmark retuned it (64 spp, OIDN high quality)."""
-PAPER_CANDIDATES = tuple([*(f"spp + fast-prefilter denoise, 1024² map: {n}" for n in (12, 16, 20, 24)),
-                          "spp + denoise, 1024² map: 16", "spp + denoise, 1024² map: 24"])
+PAPER_CANDIDATES = (*(f"spp + fast-prefilter denoise, 1024² map: {n}" for n in (12, 16, 20, 24)),
+                    *(f"spp + denoise, 1024² map: {n}" for n in (16, 24)))
 """The settings around the 35 dB target at 512² that chose the paper preset on 4 samples
 (``--resolutions 512 --samples 4 --only ...``; README "At 512²"); the last is the paper preset
 between the two retunings, measured as the preset's own row in that run."""

@@ -17,6 +17,8 @@ import argparse
 import statistics
 import time
 
+import numpy as np
+
 from benchmarks.bench_quality import DEFAULT_WORLD_MAP, SampleRenderer, load_render, paper_config
 
 ONE_SPP = {"samples": 1, "denoise": False}
@@ -34,8 +36,6 @@ def timed_render(write_still: bool = False) -> float:
 def part_setters(renderer: SampleRenderer, indices: list[int]) -> dict:
     """``part -> set(index)``: the worker's setter of each scene part with sample ``index``'s
     values, and the lighting's world and sun values one at a time."""
-    import numpy as np
-
     worker = renderer.state["renderer"]
     handles = worker.handles
     placed = {i: renderer.place(i) for i in indices}
