@@ -111,7 +111,13 @@ def draw_body(cfg: DatasetConfig, seed: int, index: int, split: str, body_model)
 
 
 def draw_camera(cfg: DatasetConfig, seed: int, index: int) -> CameraDraw:
-    rng = rng_for(seed, index, "camera")
+    """The camera draws of sample ``index`` (its own seeded stream)."""
+    return camera_draw_from(rng_for(seed, index, "camera"), cfg, index)
+
+
+def camera_draw_from(rng: np.random.Generator, cfg: DatasetConfig, index: int = 0) -> CameraDraw:
+    """The camera's random values drawn from ``rng`` as the dataset ``cfg`` draws them
+    (``index`` only picks the target bone of cycling targets)."""
     distance, is_near = sample_distance(rng, cfg.camera.distance)
     azimuth = float(rng.uniform(*cfg.camera.azimuth_deg))
     polar_unit = float(rng.random())

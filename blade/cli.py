@@ -89,6 +89,127 @@ def run_train_pose(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- train-keypoints ---------------------------------------------------------------------------
+
+def add_train_keypoints_args(parser: argparse.ArgumentParser) -> None:
+    _add_train_args(parser, "keypoints")
+
+
+def run_train_keypoints(args: argparse.Namespace) -> int:
+    """Train (or resume) the 2D-joint heatmap network; the loop prints the summary."""
+    from blade.keypoints.train import train_keypoints
+
+    train_keypoints(args.config, args.data, args.out, args.overrides)
+    return 0
+
+
+# --- eval-keypoints ----------------------------------------------------------------------------
+
+def add_eval_keypoints_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--checkpoint", default=None, metavar="FILE",
+                        help="a heatmap-network checkpoint (train-keypoints) to score (default: none)")
+    parser.add_argument("--mediapipe", action="store_true", help="also score MediaPipe's landmarks")
+    _add_data(parser)
+    _add_split(parser)
+    _add_limit(parser, "evaluate")
+    parser.add_argument("--out", required=True, metavar="DIR", help="report folder")
+
+
+def joint_sources(checkpoint: str | None, mediapipe: bool) -> dict:
+    """Named 2D sources (``joints_from`` callables) of the eval commands."""
+    sources = {}
+    if checkpoint:
+        from blade.keypoints.detector import KeypointDetector
+
+        sources["heatmap network"] = KeypointDetector(checkpoint)
+    if mediapipe:
+        from blade.wild.landmarks import MediaPipeJoints
+
+        sources["MediaPipe"] = MediaPipeJoints()
+    return sources
+
+
+def run_eval_keypoints(args: argparse.Namespace) -> int:
+    """Score the 2D sources, print the Markdown tables and where the files went."""
+    from blade.data.sources import ShardSource
+    from blade.keypoints.evaluate import eval_sources, markdown
+    from blade.report import ReportWriter
+
+    sources = joint_sources(args.checkpoint, args.mediapipe)
+    if not sources:
+        raise ConfigError("give --checkpoint FILE, --mediapipe or both: there is nothing to score")
+    report = eval_sources(sources, ShardSource(args.data), args.split, args.limit)
+    writer = ReportWriter(args.out)
+    writer.json("keypoints_eval.json", report)
+    writer.markdown("keypoints_eval.md", markdown(report))
+    print(markdown(report))
+    print(f"written to {args.out}")
+    return 0
+
+
+# --- train-lifter ------------------------------------------------------------------------------
+
+def add_train_lifter_args(parser: argparse.ArgumentParser) -> None:
+    from blade.training.presets import train_preset_names
+
+    presets = [name for name in train_preset_names() if name.split("-", 1)[0] == "lifter"]
+    parser.add_argument("--config", default="lifter-cpu", metavar="PRESET|YAML",
+                        help=f"training preset ({', '.join(presets)}; in configs/train/) or a YAML file")
+    parser.add_argument("--out", required=True, metavar="RUN",
+                        help="run folder; a run holding checkpoints resumes from the newest")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a config key, e.g. --set data.dataset=quickstart (repeatable; default: none)")
+    parser.epilog = ("no --data: examples are drawn from the generator config data.dataset (default: paper). "
+                     "Stages: base (default), then --set stage=control --set base_checkpoint=RUN/checkpoints/step_N.pt")
+
+
+def run_train_lifter(args: argparse.Namespace) -> int:
+    """Train (or resume) the lifter; the loop prints the summary."""
+    from blade.pose.lift.train import train_lifter
+
+    train_lifter(args.config, args.out, args.overrides)
+    return 0
+
+
+# --- eval-lifter -------------------------------------------------------------------------------
+
+def add_eval_lifter_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--base", required=True, metavar="FILE", help="a base-stage lifter checkpoint (train-lifter)")
+    parser.add_argument("--control", default=None, metavar="FILE",
+                        help="a control-stage lifter checkpoint (adds the rows with Tz; default: none)")
+    parser.add_argument("--tz-model", dest="tz_model", default=None, metavar="FILE",
+                        help="a F^Tz checkpoint for the control row with predicted Tz (default: no such row)")
+    parser.add_argument("--joints", default="gt", metavar="SOURCE",
+                        help="2D joints given to the lifter: gt (the labels) | mediapipe | a heatmap-network "
+                             "checkpoint (train-keypoints) (default: gt)")
+    _add_data(parser)
+    _add_split(parser)
+    _add_limit(parser, "evaluate")
+    parser.add_argument("--train-data", default=None, metavar="DIR",
+                        help="dataset whose train split gives the mean body (default: --data)")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="report folder (default: RUN/eval-lifter/SPLIT-step_N of the base)")
+
+
+def run_eval_lifter(args: argparse.Namespace) -> int:
+    """Evaluate the lifter rows, print the Markdown tables and where the files went."""
+    from blade.pose.lift.evaluate import eval_lifter, markdown
+
+    joints_from = None
+    if args.joints == "mediapipe":
+        joints_from = joint_sources(None, True)["MediaPipe"]
+    elif args.joints != "gt":
+        if not Path(args.joints).is_file():
+            raise ConfigError(f"--joints {args.joints!r}: use gt, mediapipe or a heatmap-network checkpoint file")
+        joints_from = joint_sources(args.joints, False)["heatmap network"]
+    report = eval_lifter(args.base, args.data, args.split, args.out, control=args.control, tz_model=args.tz_model,
+                         joints=args.joints, joints_from=joints_from, limit=args.limit,
+                         train_data=args.train_data)
+    print(markdown(report))
+    print(f"written to {report['out_dir']}")
+    return 0
+
+
 # --- eval-tz -----------------------------------------------------------------------------------
 
 def _add_eval_args(parser: argparse.ArgumentParser, trainer: str, report: str) -> None:
@@ -252,6 +373,11 @@ def add_predict_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("inputs", nargs="+", metavar="IMAGE_OR_FOLDER", help="JPEG/PNG/WebP photos or folders of them")
     parser.add_argument("--tz", default=None, metavar="FILE", help="F^Tz checkpoint (default: the shipped model)")
     parser.add_argument("--pose", default=None, metavar="FILE", help="F^pose checkpoint (default: the shipped model)")
+    parser.add_argument("--lifter", default=None, metavar="FILE",
+                        help="a lifter checkpoint (train-lifter): the body from 2D joints, MediaPipe's or "
+                             "--keypoints', falling back to --pose where neither finds the joints (default: none)")
+    parser.add_argument("--keypoints", default=None, metavar="FILE",
+                        help="a heatmap-network checkpoint (train-keypoints): 2D joints where MediaPipe finds none")
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for NAME.json, NAME.ply, NAME_overlay.png")
     parser.add_argument("--mask", default=None, metavar="MASK_OR_FOLDER",
                         help="your own person masks instead of MediaPipe's: one image, or a folder "
@@ -264,7 +390,7 @@ def run_predict(args: argparse.Namespace) -> int:
     from blade.wild.run import predict_photos
 
     return predict_photos(args.inputs, Path(args.out), tz=args.tz, pose=args.pose, masks=args.mask,
-                          device=args.device)
+                          device=args.device, lifter=args.lifter, keypoints=args.keypoints)
 
 
 # --- export ------------------------------------------------------------------------------------
@@ -303,6 +429,14 @@ COMMANDS = (
     ("train-tz", "train the pelvis-depth network F^Tz (resumes a run folder)", add_train_tz_args, run_train_tz),
     ("train-pose", "train the Tz-conditioned body-mesh network F^pose (stages base, finetune, control)",
      add_train_pose_args, run_train_pose),
+    ("train-keypoints", "train the 2D-joint heatmap network on a dataset's person crops",
+     add_train_keypoints_args, run_train_keypoints),
+    ("eval-keypoints", "score 2D joint sources (heatmap network, MediaPipe) on a split: PCK, recall per depth band",
+     add_eval_keypoints_args, run_eval_keypoints),
+    ("train-lifter", "train F^pose as a lifter from 2D joints (+ Tz) on drawn bodies and cameras (stages base, control)",
+     add_train_lifter_args, run_train_lifter),
+    ("eval-lifter", "evaluate the lifter on a split (Table 5 rows: no Tz, F^Tz, GT, shuffled; per depth band)",
+     add_eval_lifter_args, run_eval_lifter),
     ("eval-tz", "evaluate F^Tz on a split (E_Tz, E_1/Tz per depth band, against a constant)",
      add_eval_tz_args, run_eval_tz),
     ("eval-pose", "evaluate F^pose on a split (MPJPE, PA-MPJPE, PVE per depth band, against the mean body)",

@@ -138,3 +138,16 @@ def part_iou(pred, gt, n_parts=24):
     present = union > 0
     iou = torch.where(present, inter / union.clamp_min(1), torch.zeros_like(union))
     return 100.0 * iou.sum(dim=1) / present.sum(dim=1).clamp_min(1)
+
+
+DEPTH_BANDS = ((0.1, 0.3), (0.3, 0.6), (0.6, 1.2), (1.2, 3.0), (3.0, 10.0))
+"""Bands of true Tz (m) that every report splits its errors by (the last includes 10 m)."""
+
+
+def band_masks(tz_gt: np.ndarray) -> dict[str, np.ndarray]:
+    """Boolean masks of the samples in each depth band (plus "all"), keyed "lo-hi" in metres."""
+    masks = {"all": np.ones_like(tz_gt, dtype=bool)}
+    for low, high in DEPTH_BANDS:
+        upper = tz_gt <= high if high == DEPTH_BANDS[-1][1] else tz_gt < high
+        masks[f"{low:g}-{high:g}"] = (tz_gt >= low) & upper
+    return masks

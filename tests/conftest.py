@@ -62,7 +62,8 @@ def tiny_dataset(tmp_path_factory):
 @pytest.fixture(scope="session")
 def tiny_models(tiny_dataset, tmp_path_factory):
     """F^Tz, a base F^pose and a control F^pose (tiny presets), each trained two steps on
-    ``tiny_dataset``: paths of their checkpoints under "tz", "base", "pose"."""
+    ``tiny_dataset``, and a base and a control lifter (two steps on drawn examples): paths of
+    their checkpoints under "tz", "base", "pose", "lifter_base", "lifter"."""
     from blade.cli import main as blade_main
 
     root = tmp_path_factory.mktemp("models")
@@ -73,4 +74,10 @@ def tiny_models(tiny_dataset, tmp_path_factory):
     assert blade_main(["train-pose", "--config", "pose-tiny", "--out", str(root / "control"), *common,
                        "--set", "stage=control", "--set", f"base_checkpoint={base}"]) == 0
     step = "checkpoints/step_00000002.pt"
-    return {"tz": root / "tz" / step, "base": base, "pose": root / "control" / step}
+    lifter = ["--config", "lifter-tiny", "--set", "steps=2"]
+    assert blade_main(["train-lifter", *lifter, "--out", str(root / "lifter-base")]) == 0
+    lifter_base = root / "lifter-base" / step
+    assert blade_main(["train-lifter", *lifter, "--out", str(root / "lifter"), "--set", "stage=control",
+                       "--set", f"base_checkpoint={lifter_base}"]) == 0
+    return {"tz": root / "tz" / step, "base": base, "pose": root / "control" / step,
+            "lifter_base": lifter_base, "lifter": root / "lifter" / step}

@@ -57,7 +57,7 @@ BLADE_LEVELS = {
     "evaluation": 6,
     "wild": 5, "tasks": 5,
     "pose": 4, "camera": 4,
-    "tz": 3,
+    "tz": 3, "keypoints": 3,
     "training": 2,
     "metrics": 1, "data": 1, "report": 1,
     "geometry": 0, "models": 0,

@@ -114,3 +114,18 @@ def test_a_folder_of_rendered_images_with_their_masks(capsys, tiny_dataset, tiny
     assert summary["done"] and code == (1 if summary["failed"] else 0)
     for name in summary["done"]:
         assert (tmp_path / "out" / f"{name}_overlay.png").is_file() and (tmp_path / "out" / f"{name}.ply").is_file()
+
+
+def test_the_lifter_takes_mediapipe_joints_and_says_so(capsys, photos, tiny_models, tmp_path):
+    """The astronaut (head to waist): MediaPipe gives head, neck, shoulders and an elbow, enough
+    for the lifter; without a lifter the image network runs, and the JSON names which ran."""
+    out = tmp_path / "out"
+    common = ["--tz", tiny_models["tz"], "--pose", tiny_models["pose"]]
+    code, captured = run_predict(capsys, photos / "astronaut_large.png", *common,
+                                 "--lifter", tiny_models["lifter"], "--out", out)
+    assert code == 0, captured.err
+    result = json.loads((out / "astronaut_large.json").read_text())
+    assert result["pose_source"] == "lifter on MediaPipe joints"
+    assert np.array(result["rotations"]).shape == (22, 3, 3) and result["T"][2] > 0
+    code, _ = run_predict(capsys, photos / "astronaut_large.png", *common, "--out", tmp_path / "plain")
+    assert json.loads((tmp_path / "plain" / "astronaut_large.json").read_text())["pose_source"] == "image network"

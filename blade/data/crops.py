@@ -14,8 +14,25 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 import torch.nn.functional as F
+from pydantic import Field
 
+from bedlamcc.config.base import Strict
 from blade.data.augment import uniform
+
+IMAGENET_MEAN = (0.485, 0.456, 0.406)
+IMAGENET_STD = (0.229, 0.224, 0.225)
+"""Per-channel normalisation of [0, 1] RGB that every image network applies inside."""
+
+
+class CropJitterConfig(Strict):
+    """Geometric jitter of training crops, each leaving Tz unchanged: the box side times
+    ``1 + U(-scale, scale)`` (never below the mask box), its centre moved by ``U(-shift, shift)``
+    box sides in x and y, and a horizontal mirror with probability ``flip``."""
+
+    enabled: bool = False
+    scale: float = Field(0.1, ge=0, lt=1)
+    shift: float = Field(0.0, ge=0, le=0.5)
+    flip: float = Field(0.5, ge=0, le=1)
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,8 @@ from bedlamcc.raster import project, rasterize_mask
 from bedlamcc.skeleton import JOINT_PARENTS
 from blade.evaluation.cases import make_cases, split_records
 from blade.evaluation.rows import METRIC_NAMES, Row, place
+from blade.metrics import DEPTH_BANDS
 from blade.report import ReportWriter, fmt, markdown_table
-from blade.tz.evaluate import DEPTH_BANDS
 
 PAPER_BEDLAM_CC = {
     "BLADE": {"E_Tz": 0.325, "E_1/Tz": 0.305, "E_Txy": 0.065, "E_f": 25.7, "PA-MPJPE": 57.8,

@@ -3,7 +3,7 @@
 Metrics (:mod:`blade.metrics`, millimetres): MPJPE over the 22 joints, pelvis-relative;
 PA-MPJPE after per-sample Procrustes alignment; PVE over every vertex, pelvis-relative; all in
 camera axes, so the root orientation counts. Mean and median over all samples and per band of
-true Tz (:data:`blade.tz.evaluate.DEPTH_BANDS`). Baseline: one body for every sample, the mean
+true Tz (:data:`blade.metrics.DEPTH_BANDS`). Baseline: one body for every sample, the mean
 shape and the per-joint chordal mean rotation (root in the camera frame included) of the train
 split's targets. The control stage is given Tz from ``tz_source`` (default: its training's);
 ``shuffle_tz`` gives each sample the Tz of the next sample in its batch instead (the last
@@ -28,7 +28,7 @@ from tqdm import tqdm
 from bedlamcc.errors import DatasetError
 from blade.data.sources import SampleSource, ShardSource
 from blade.data.stream import make_loader
-from blade.metrics import mpjpe, pa_mpjpe, pve
+from blade.metrics import band_masks, mpjpe, pa_mpjpe, pve
 from blade.pose.config import PoseLossConfig, PoseTrainConfig, require_body_model
 from blade.pose.figures import errors_vs_tz_figure, mesh_overlay_figure, pick_tiles
 from blade.pose.task import PoseTask
@@ -36,7 +36,6 @@ from blade.pose.train import dataset_body_model
 from blade.report import ReportWriter, default_report_dir, model_vs_constant_table
 from blade.training.checkpoint import load_trained_model
 from blade.training.devices import pick_device
-from blade.tz.evaluate import band_masks
 from blade.tz.source import parse_tz_source
 
 METRICS = ("MPJPE", "PA-MPJPE", "PVE")

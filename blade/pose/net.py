@@ -138,15 +138,15 @@ class TokenBackbone(nn.Module):
 
 # --- regressor -----------------------------------------------------------------------------------
 
-class PoseHead(nn.Module):
-    """MLP on [class token, mean patch token] -> offsets of shape and 22 6D rotations from
-    their prior (buffers, saved in checkpoints). The last layer starts near zero, so the first
-    prediction is the prior."""
+class PriorHead(nn.Module):
+    """MLP on a feature vector (B, F) -> offsets of shape and 22 6D rotations from their prior
+    (buffers, saved in checkpoints). The last layer starts near zero, so the first prediction
+    is the prior."""
 
-    def __init__(self, width: int, hidden: int, shape_dim: int, shape_prior: float):
+    def __init__(self, features: int, hidden: int, shape_dim: int, shape_prior: float):
         super().__init__()
         self.shape_dim = shape_dim
-        self.mlp = nn.Sequential(nn.Linear(2 * width, hidden), nn.GELU(), nn.Linear(hidden, hidden),
+        self.mlp = nn.Sequential(nn.Linear(features, hidden), nn.GELU(), nn.Linear(hidden, hidden),
                                  nn.GELU(), nn.Linear(hidden, shape_dim + 6 * NUM_JOINTS))
         nn.init.normal_(self.mlp[-1].weight, std=1e-3)
         nn.init.zeros_(self.mlp[-1].bias)
@@ -155,12 +155,21 @@ class PoseHead(nn.Module):
         self.register_buffer("prior_6d", rotmat_to_6d(rotations))
         self.register_buffer("prior_shape", torch.full((shape_dim,), float(shape_prior)))
 
-    def forward(self, tokens: torch.Tensor) -> PoseOutput:
-        features = torch.cat([tokens[:, 0], tokens[:, 1:].mean(1)], -1)
+    def forward(self, features: torch.Tensor) -> PoseOutput:
         out = self.mlp(features).float()
         shape = self.prior_shape + out[:, :self.shape_dim]
         sixd = self.prior_6d + out[:, self.shape_dim:].reshape(-1, NUM_JOINTS, 6)
         return PoseOutput(shape, sixd, sixd_to_rotmat(sixd))
+
+
+class PoseHead(PriorHead):
+    """:class:`PriorHead` on [class token, mean patch token] of (B, 1 + N, D) tokens."""
+
+    def __init__(self, width: int, hidden: int, shape_dim: int, shape_prior: float):
+        super().__init__(2 * width, hidden, shape_dim, shape_prior)
+
+    def forward(self, tokens: torch.Tensor) -> PoseOutput:
+        return super().forward(torch.cat([tokens[:, 0], tokens[:, 1:].mean(1)], -1))
 
 
 class PoseRegressor(nn.Module):

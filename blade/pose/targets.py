@@ -61,16 +61,26 @@ def body_to_camera(labels: SampleLabels) -> np.ndarray:
 
 def camera_rotations(labels: SampleLabels) -> np.ndarray:
     """(22, 3, 3) float64 rotations: root in the camera frame, then the 21 body joints."""
-    pose = torch.as_tensor(np.asarray(labels.body["pose"], np.float64).reshape(22, 3))
+    return rotations_in_camera(labels.R, float(labels.body["yaw"]), labels.body["pose"])
+
+
+def rotations_in_camera(R: np.ndarray, yaw: float, pose) -> np.ndarray:
+    """:func:`camera_rotations` from the world-to-camera rotation ``R`` (3, 3), the body's
+    ``yaw`` (radians) and its (22, 3) SMPL-X axis-angle ``pose``."""
+    pose = torch.as_tensor(np.asarray(pose, np.float64).reshape(22, 3))
     rotations = roma.rotvec_to_rotmat(pose).numpy()
-    rotations[0] = body_to_camera(labels) @ SMPLX_TO_BODY @ rotations[0]
+    rotations[0] = np.asarray(R, np.float64) @ yaw_rotation(yaw) @ SMPLX_TO_BODY @ rotations[0]
     return rotations
 
 
 def pelvis_relative_camera(points_world: np.ndarray, labels: SampleLabels) -> np.ndarray:
     """(N, 3) world points -> pelvis-relative camera-axis coordinates (m), float64."""
-    pelvis = np.asarray(labels.joints_world[0], np.float64)
-    return (np.asarray(points_world, np.float64) - pelvis) @ labels.R.T
+    return relative_to(points_world, labels.joints_world[0], labels.R)
+
+
+def relative_to(points_world: np.ndarray, pelvis_world: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """(N, 3) world points -> coordinates relative to ``pelvis_world`` in camera axes (m)."""
+    return (np.asarray(points_world, np.float64) - np.asarray(pelvis_world, np.float64)) @ np.asarray(R).T
 
 
 def check_body_model(labels: SampleLabels, body_model) -> None:

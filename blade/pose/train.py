@@ -35,9 +35,10 @@ def shape_dim(body_model) -> int:
     return int(body_model.shape_tensor([shape]).shape[1])
 
 
-def bind_body_model(cfg: PoseTrainConfig, body_model) -> PoseTrainConfig:
+def bind_body_model(cfg, body_model, validate=validate_pose_config):
     """``cfg`` with ``model.body_model`` and ``model.shape_dim`` of ``body_model`` filled in
-    (DatasetError if the config already names different ones)."""
+    (DatasetError if the config already names different ones), validated by ``validate``
+    (the task's config validator: F^pose's by default, or the lifter's)."""
     wanted = {"body_model": body_model.name, "shape_dim": shape_dim(body_model)}
     for key, value in wanted.items():
         given = getattr(cfg.model, key)
@@ -45,7 +46,7 @@ def bind_body_model(cfg: PoseTrainConfig, body_model) -> PoseTrainConfig:
             raise DatasetError(f"model.{key} is {given!r} but the dataset's body model gives {value!r}")
     data = cfg.model_dump()
     data["model"].update(wanted)
-    return validate_pose_config(data, "pose training config")
+    return validate(data, "training config")
 
 
 def train_pose(config: str | Path | PoseTrainConfig | dict, data_dir: str | Path | None,

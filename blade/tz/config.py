@@ -16,6 +16,7 @@ from pydantic import Field, field_validator, model_validator
 
 from bedlamcc.config.base import Strict
 from blade.data.augment import AugmentConfig
+from blade.data.crops import CropJitterConfig  # noqa: F401  (a section of TzDataConfig, re-exported)
 from blade.data.stream import LoopDataConfig
 from blade.training.run_config import LoopOptimConfig, RunConfig, load_run_config, validate_run_config
 
@@ -61,17 +62,6 @@ class TzModelConfig(Strict):
         if not 0 < self.init_tz < self.max_depth:
             raise ValueError("init_tz must lie in (0, max_depth)")
         return self
-
-
-class CropJitterConfig(Strict):
-    """Geometric jitter of training crops, each leaving Tz unchanged: the box side times
-    ``1 + U(-scale, scale)`` (never below the mask box), its centre moved by ``U(-shift, shift)``
-    box sides in x and y, and a horizontal mirror with probability ``flip``."""
-
-    enabled: bool = False
-    scale: float = Field(0.1, ge=0, lt=1)
-    shift: float = Field(0.0, ge=0, le=0.5)
-    flip: float = Field(0.5, ge=0, le=1)
 
 
 class TestTimeConfig(Strict):

@@ -21,7 +21,7 @@ from tqdm import tqdm
 from bedlamcc.errors import ConfigError, DatasetError
 from blade.data.sources import SampleSource, ShardSource, split_tz_values
 from blade.data.stream import make_loader
-from blade.metrics import depth_error, inverse_depth_error
+from blade.metrics import DEPTH_BANDS, band_masks, depth_error, inverse_depth_error  # noqa: F401  (re-exported)
 from blade.report import ReportWriter, default_report_dir, fmt, model_vs_constant_table
 from blade.training.checkpoint import load_trained_model
 from blade.training.devices import pick_device
@@ -31,7 +31,6 @@ from blade.tz.task import TZ
 
 # metres; the last includes its top. 0.1-0.3: Tz below the 0.3 m sphere radius, where a close
 # camera aims above the pelvis (the paper's bands start at 0.3 m).
-DEPTH_BANDS = ((0.1, 0.3), (0.3, 0.6), (0.6, 1.2), (1.2, 3.0), (3.0, 10.0))
 METRICS = {"E_Tz": depth_error, "E_1/Tz": inverse_depth_error}
 
 
@@ -41,15 +40,6 @@ def constant_baseline(train_tz: np.ndarray) -> float:
     values, weights = train_tz[order], 1.0 / train_tz[order]
     cumulative = np.cumsum(weights)
     return float(values[np.searchsorted(cumulative, 0.5 * cumulative[-1])])
-
-
-def band_masks(tz_gt: np.ndarray) -> dict[str, np.ndarray]:
-    """Boolean masks of the samples in each depth band (plus "all"), keyed "lo-hi" in metres."""
-    masks = {"all": np.ones_like(tz_gt, dtype=bool)}
-    for low, high in DEPTH_BANDS:
-        upper = tz_gt <= high if high == DEPTH_BANDS[-1][1] else tz_gt < high
-        masks[f"{low:g}-{high:g}"] = (tz_gt >= low) & upper
-    return masks
 
 
 def error_table(tz: np.ndarray, tz_gt: np.ndarray) -> dict[str, dict]:

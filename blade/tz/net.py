@@ -18,11 +18,10 @@ from torch import nn
 from transformers import DepthAnythingConfig, DepthAnythingForDepthEstimation, Dinov2Config
 
 from bedlamcc.errors import CheckpointError
+from blade.data.crops import IMAGENET_MEAN, IMAGENET_STD  # noqa: F401  (re-exported: F^pose's too)
 from blade.tz.config import PATCH_SIZE, TzModelConfig
 from blade.tz.pretrained import read_pretrained
 
-IMAGENET_MEAN = (0.485, 0.456, 0.406)
-IMAGENET_STD = (0.229, 0.224, 0.225)
 OUTPUT_MARGIN = 1e-4  # keeps sigmoid × max_depth strictly inside (0, max_depth) in float32
 CHECKED_CONFIG_KEYS = ("hidden_size", "num_hidden_layers", "num_attention_heads", "out_indices")
 

@@ -1,8 +1,11 @@
 """``Predictor``: a body mesh and a full perspective camera for a photo of a person.
 
-photo -> person mask (MediaPipe, or the user's) -> F^Tz on the mask's crop -> F^pose on the
-whole image given Tz -> the silhouette solver (f, Tx, Ty at that Tz) -> the mesh in camera
-coordinates. The networks and the solver work on the photo downscaled to at most
+photo -> person mask (MediaPipe, or the user's) -> F^Tz on the mask's crop -> the body given Tz
+-> the silhouette solver (f, Tx, Ty at that Tz) -> the mesh in camera coordinates. The body
+comes from the lifter (``lifter``) on the best 2D joints of the photo: MediaPipe's landmarks
+when they give at least :data:`MIN_JOINTS` joints, else the heatmap network's (``keypoints``)
+on the mask's crop when it does; otherwise, and without a lifter, from the image F^pose. The
+prediction's ``pose_source`` says which. The networks and the solver work on the photo downscaled to at most
 ``blade.wild.images.WORK_SIDE`` px; every result is given in the original photo's pixels.
 
 Frames and units: OpenCV camera (x right, y down, z forward), metres, ``K`` in pixels with
@@ -20,14 +23,20 @@ import numpy as np
 
 from bedlamcc.raster import project
 from blade.camera.solver import solve_camera
+from blade.keypoints.detector import KeypointDetector
 from blade.models.default import default_checkpoint
 from blade.pose.inference import load_pose_model
+from blade.pose.lift.inference import load_lifter_model
 from blade.training.devices import pick_device
 from blade.tz.source import TzPredictor
 from blade.wild.images import ImageInputError, Photo, photo_from_array, read_photo, resize_mask
+from blade.wild.landmarks import landmarks_to_joints
 
 MIN_PERSON_FRACTION = 0.01
 """A mask covering less of the image than this is "no person found / too small"."""
+MIN_JOINTS = 5
+"""Fewest 2D joints a source must give for the lifter to use it (a head-and-shoulders portrait
+gives MediaPipe's head, neck, shoulders and an elbow)."""
 
 
 @dataclass
@@ -51,6 +60,7 @@ class Prediction:
     body_model: str = "anny"
     seconds: float = 0.0
     warnings: list[str] = field(default_factory=list)
+    pose_source: str = "image network"
 
     def to_json(self) -> dict:
         return {"name": self.name, "image_size": self.image_size, "body_model": self.body_model,
@@ -58,22 +68,26 @@ class Prediction:
                 "shape": self.shape.tolist(), "rotations": self.rotations.tolist(),
                 "joints_cam": self.joints_cam.tolist(), "joints_2d": self.joints_2d.tolist(),
                 "mask_iou_percent": self.mask_iou_percent, "seconds": self.seconds,
-                "warnings": self.warnings,
+                "warnings": self.warnings, "pose_source": self.pose_source,
                 "conventions": "OpenCV camera, metres; K in px of the original image (pixel "
                                "centres on integers); rotations: row 0 root in camera frame"}
 
 
 class Predictor:
     """F^Tz + F^pose + the solver for photos. ``tz`` / ``pose``: checkpoint paths (None: the
-    small default models shipped in ``blade/models/default``)."""
+    small default models shipped in ``blade/models/default``); ``lifter`` / ``keypoints``: a
+    lifter and a heatmap-network checkpoint (None: not used)."""
 
     def __init__(self, tz: str | Path | None = None, pose: str | Path | None = None,
-                 device: str = "cpu", segmenter=None):
+                 device: str = "cpu", segmenter=None, lifter: str | Path | None = None,
+                 keypoints: str | Path | None = None):
         self.device = pick_device(device)
         self.tz_path = Path(tz) if tz else default_checkpoint("tz")
         self.pose_path = Path(pose) if pose else default_checkpoint("pose")
         self.tz_model = TzPredictor(self.tz_path, self.device)
         self.pose_model = load_pose_model(self.pose_path, self.device)
+        self.lifter = load_lifter_model(lifter) if lifter else None
+        self.keypoints = KeypointDetector(keypoints) if keypoints else None
         self._segmenter = segmenter
 
     @property
@@ -89,25 +103,47 @@ class Predictor:
         person mask of the same size (else MediaPipe's). ImageInputError when no usable person."""
         photo = image if isinstance(image, Photo) else _as_photo(image, name)
         start = time.perf_counter()
-        work_mask = self._work_mask(photo, mask)
+        work_mask, landmarks = self._work_mask(photo, mask)
         tz = self.tz_model.crop_tz(photo.work, work_mask)
-        mesh = self.pose_model.predict(photo.work, tz)
+        mesh, source = self._body(photo, work_mask, landmarks, tz)
         solution = solve_camera(mesh["vertices"], self.pose_model.body_model.faces, work_mask, tz)
-        return self._result(photo, work_mask, solution, mesh, time.perf_counter() - start)
+        result = self._result(photo, work_mask, solution, mesh, time.perf_counter() - start)
+        result.pose_source = source
+        return result
 
-    def _work_mask(self, photo: Photo, mask: np.ndarray | None) -> np.ndarray:
+    def _body(self, photo: Photo, work_mask: np.ndarray, landmarks, tz: float) -> tuple[dict, str]:
+        """The mesh given Tz and the name of where it came from (see the module docstring)."""
+        if self.lifter is not None:
+            height, width = photo.work.shape[:2]
+            uv, valid = landmarks_to_joints(landmarks, (width, height))
+            if (valid & self.lifter.input_joints).sum() >= MIN_JOINTS:
+                return self.lifter.predict(uv, valid, tz), "lifter on MediaPipe joints"
+            if self.keypoints is not None:
+                uv, valid, _ = self.keypoints.image_joints(photo.work, work_mask)
+                if (valid & self.lifter.input_joints).sum() >= MIN_JOINTS:
+                    return self.lifter.predict(uv, valid, tz), "lifter on heatmap-network joints"
+            return self.pose_model.predict(photo.work, tz), "image network (no 2D source found the joints)"
+        return self.pose_model.predict(photo.work, tz), "image network"
+
+    def _work_mask(self, photo: Photo, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+        """The person mask on the work image and MediaPipe's landmarks (None when MediaPipe did
+        not run: the user's mask and no lifter, or it found nobody)."""
+        landmarks = None
         if mask is not None:
             if mask.shape != photo.original.shape[:2]:
                 raise ImageInputError(f"{photo.path}: mask is {mask.shape[1]}x{mask.shape[0]} px but "
                                       f"the photo is {photo.original.shape[1]}x{photo.original.shape[0]} px")
             work = resize_mask(mask, photo.work.shape[:2])
+            if self.lifter is not None:
+                landmarks = self.segmenter(photo.work).landmarks
         else:
-            work = self.segmenter(photo.work).mask
+            person = self.segmenter(photo.work)
+            work, landmarks = person.mask, person.landmarks
         if work.mean() < MIN_PERSON_FRACTION:
             raise ImageInputError(f"{photo.path}: no person found (the person mask covers "
                                   f"{100 * work.mean():.2f} % of the image; at least "
                                   f"{100 * MIN_PERSON_FRACTION:g} % is needed)")
-        return work
+        return work, landmarks
 
     def _result(self, photo, work_mask, solution, mesh: dict, seconds: float) -> Prediction:
         s = photo.scale

@@ -29,12 +29,12 @@ def mask_for(photo, masks: str | None):
 
 
 def predict_photos(inputs: list[str], out: Path, *, tz=None, pose=None, masks=None,
-                   device: str = "cpu", predictor=None) -> int:
+                   device: str = "cpu", predictor=None, lifter=None, keypoints=None) -> int:
     """Run the whole command; returns its exit code (0: every photo done, 1: some failed)."""
     paths = expand_inputs(inputs)
     if not paths:
         raise ImageInputError(f"no JPEG/PNG/WebP images in {', '.join(map(str, inputs))}")
-    predictor = predictor or Predictor(tz=tz, pose=pose, device=device)
+    predictor = predictor or Predictor(tz=tz, pose=pose, device=device, lifter=lifter, keypoints=keypoints)
     done, failed = [], []
     for path in tqdm(paths, desc="predict", unit="image", dynamic_ncols=True, disable=len(paths) < 2):
         try:

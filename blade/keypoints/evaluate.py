@@ -1,0 +1,86 @@
+"""How well 2D sources find the 22 joints on a rendered split (the label ``joints_2d`` of the joints
+in the image, occluded ones included, are the truth).
+
+Per source and band of true Tz: ``found_person`` (% of samples with at least
+:data:`MIN_JOINTS_FOR_PERSON` joints given), ``recall`` (% of true joints given), ``error_px``
+(median pixel error of the joints given and true), ``error_box`` (the same over the person
+box's longer side, %), ``PCK@5`` / ``PCK@10`` (% of true joints given within 5 / 10 % of the
+box side; a joint not given counts as a miss). Only joints every source can give
+(:data:`blade.pose.lift.joints2d.SOURCE_JOINTS`) are scored.
+"""
+from __future__ import annotations
+
+from itertools import islice
+from typing import Callable
+
+import numpy as np
+from tqdm import tqdm
+
+from bedlamcc.skeleton import JOINT_NAMES
+from blade.data.crops import person_box
+from blade.data.sources import SampleSource
+from blade.metrics import band_masks
+
+MIN_JOINTS_FOR_PERSON = 6
+SCORED = ("pelvis", "left_hip", "right_hip", "left_knee", "right_knee", "left_ankle", "right_ankle", "left_foot",
+          "right_foot", "neck", "head", "left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
+          "left_wrist", "right_wrist")
+SCORED_INDEX = np.array([JOINT_NAMES.index(n) for n in SCORED])
+
+
+def samples_of(source: SampleSource, split: str, limit: int | None):
+    records = (r for u in source.units(split) for r in source.records(u) if source.split_of(r) == split)
+    return (source.decode(r) for r in islice(records, limit))
+
+
+def source_errors(joints_from: Callable, samples: list[dict], desc: str) -> dict[str, np.ndarray]:
+    """Per sample (N,) and joint (N, J): ``given``, ``true``, ``error_px``, ``box`` (px)."""
+    given, true, error, box = [], [], [], []
+    for sample in tqdm(samples, desc=desc, unit="image", dynamic_ncols=True):
+        labels = sample["labels"]
+        uv, valid = joints_from(sample)
+        truth = np.asarray(labels.joints_in_image, bool)
+        given.append(np.asarray(valid, bool)[SCORED_INDEX])
+        true.append(truth[SCORED_INDEX])
+        error.append(np.linalg.norm(np.asarray(uv, np.float64) - labels.joints_2d, axis=1)[SCORED_INDEX])
+        box.append(person_box(sample["seg"], 1.0).side)
+    return {"given": np.array(given), "true": np.array(true), "error_px": np.array(error), "box": np.array(box, float)}
+
+
+def summary(errors: dict[str, np.ndarray], mask: np.ndarray) -> dict:
+    """The module docstring's numbers over the samples in ``mask``."""
+    if not mask.any():
+        return {"n": 0}
+    g, t, e, b = (errors[k][mask] for k in ("given", "true", "error_px", "box"))
+    scored = g & t
+    rel = e / b[:, None]
+    pck = lambda tol: float(100 * ((rel < tol) & scored).sum() / max(t.sum(), 1))  # noqa: E731
+    return {"n": int(mask.sum()), "found_person": float(100 * (g.sum(1) >= MIN_JOINTS_FOR_PERSON).mean()),
+            "recall": float(100 * scored.sum() / max(t.sum(), 1)),
+            "error_px": float(np.median(e[scored])) if scored.any() else None,
+            "error_box": float(100 * np.median(rel[scored])) if scored.any() else None,
+            "PCK@5": pck(0.05), "PCK@10": pck(0.10)}
+
+
+def eval_sources(sources: dict[str, Callable], source: SampleSource, split: str, limit: int | None = None) -> dict:
+    """``{"rows": {source: {band: summary}}, "num_samples"}`` for each named 2D source."""
+    samples = list(samples_of(source, split, limit))
+    tz = np.array([float(s["labels"].tz) for s in samples])
+    masks = {"all": np.ones(len(samples), bool), **band_masks(tz)}
+    rows = {}
+    for name, joints_from in sources.items():
+        errors = source_errors(joints_from, samples, name)
+        rows[name] = {band: summary(errors, mask) for band, mask in masks.items()}
+    return {"split": split, "num_samples": len(samples), "rows": rows}
+
+
+def markdown(report: dict) -> str:
+    from blade.report import markdown_table
+
+    lines = [f"# 2D joints on split `{report['split']}` ({report['num_samples']} samples)\n",
+             "Joints in the image (occluded included) are the truth; PCK tolerance in % of the person box side.\n"]
+    for metric in ("PCK@10", "found_person", "recall", "error_box"):
+        bands = list(next(iter(report["rows"].values())))
+        rows = [[name, *(table[b].get(metric) for b in bands)] for name, table in report["rows"].items()]
+        lines += [f"## {metric}\n", markdown_table(["source", *bands], rows, 3), ""]
+    return "\n".join(lines)

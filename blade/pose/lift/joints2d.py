@@ -1,0 +1,83 @@
+"""The lifter's input: 2D joints and their validity, normalised to the joints' own box, and
+the corruption that makes drawn joints err the way detected ones do.
+
+Convention: ``uv`` (22, 2) pixels (centres on integers, ``bedlamcc.visibility``), ``valid``
+(22,) bool (a joint the 2D source gives; invalid rows are ignored whatever they hold). The box
+is that of the valid joints: centre ``c`` (2,) and size ``s`` = the larger side (px, at least
+:data:`MIN_BOX_PX`). Normalised joints are ``(uv - c) / s`` (so within [-0.5, 0.5]) and 0 where
+invalid. No intrinsics enter: the same input comes from a render and from a photo of unknown
+focal length.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+from pydantic import Field
+
+from bedlamcc.config.base import Strict
+from bedlamcc.skeleton import JOINT_NAMES
+
+MIN_BOX_PX = 1.0
+"""Smallest box side (px): one valid joint, or all on one point, still normalises."""
+
+SOURCE_JOINTS: tuple[str, ...] = tuple(name for name in JOINT_NAMES if not name.startswith(("spine", "left_collar", "right_collar")))
+"""The 17 joints every 2D source gives (MediaPipe has no landmark for spine1-3 and the collars)."""
+
+LIMBS: tuple[tuple[str, ...], ...] = tuple(
+    tuple(f"{side}_{joint}" for joint in chain) for side in ("left", "right")
+    for chain in (("elbow", "wrist"), ("knee", "ankle", "foot")))
+"""Chains a detector loses together (an arm below the shoulder, a leg below the hip)."""
+LIMB_INDEX = [np.array([JOINT_NAMES.index(name) for name in limb]) for limb in LIMBS]
+
+
+class JointNoiseConfig(Strict):
+    """How training corrupts the 2D joints (per example, drawn from its generator): Gaussian
+    jitter with a standard deviation drawn in [0, ``jitter``] x the box size; each joint
+    dropped with a probability drawn in [0, ``drop``]; with probability ``limb_drop`` one whole
+    limb (:data:`LIMBS`) dropped; with probability ``outlier`` per joint a displacement of
+    ``outlier_size`` x the box in a random direction (a joint detected on the wrong limb)."""
+
+    jitter: float = Field(0.02, ge=0, le=0.5)
+    drop: float = Field(0.1, ge=0, le=1)
+    limb_drop: float = Field(0.1, ge=0, le=1)
+    outlier: float = Field(0.01, ge=0, le=1)
+    outlier_size: float = Field(0.2, ge=0, le=2)
+
+
+def joint_box(uv: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """(3,) float: centre x, centre y and size (px) of the valid joints' box; (0, 0, 1) if none."""
+    if not valid.any():
+        return np.array([0.0, 0.0, 1.0])
+    points = np.asarray(uv, np.float64)[valid]
+    low, high = points.min(0), points.max(0)
+    return np.array([*(low + high) / 2, max(float((high - low).max()), MIN_BOX_PX)])
+
+
+def normalise(uv: np.ndarray, valid: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """(22, 2) float32 box-normalised joints, 0 where invalid."""
+    out = (np.asarray(uv, np.float64) - box[:2]) / box[2]
+    return np.where(valid[:, None], out, 0.0).astype(np.float32)
+
+
+def corrupt(uv: np.ndarray, valid: np.ndarray, cfg: JointNoiseConfig, rng: np.random.Generator
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """(uv, valid) as a detector might give them (see :class:`JointNoiseConfig`)."""
+    uv, valid = np.asarray(uv, np.float64).copy(), np.asarray(valid, bool).copy()
+    size = joint_box(uv, valid)[2]
+    uv += rng.normal(0.0, rng.uniform(0.0, cfg.jitter) * size, uv.shape)
+    outliers = rng.random(len(uv)) < cfg.outlier
+    angle = rng.uniform(0.0, 2 * np.pi, len(uv))
+    uv[outliers] += (cfg.outlier_size * size * np.stack([np.cos(angle), np.sin(angle)], -1))[outliers]
+    valid &= rng.random(len(uv)) >= rng.uniform(0.0, cfg.drop)
+    if rng.random() < cfg.limb_drop:
+        valid[LIMB_INDEX[int(rng.integers(len(LIMB_INDEX)))]] = False
+    return uv, valid
+
+
+def lifter_input(uv: np.ndarray, valid: np.ndarray) -> dict[str, torch.Tensor]:
+    """``joints_2d`` (22, 2) normalised, ``visibility`` (22,) float 0/1 and ``box`` (3,) px."""
+    valid = np.asarray(valid, bool)
+    box = joint_box(uv, valid)
+    return {"joints_2d": torch.from_numpy(normalise(uv, valid, box)),
+            "visibility": torch.from_numpy(valid.astype(np.float32)),
+            "box": torch.tensor(box, dtype=torch.float32)}

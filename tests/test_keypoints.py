@@ -1,0 +1,65 @@
+"""The 2D-joint heatmap network: target heatmaps decode back to their joints, crops map back to
+the image, mirroring swaps left and right, and training and scoring run through the CLI."""
+import json
+
+import numpy as np
+import torch
+
+from bedlamcc.skeleton import JOINT_NAMES
+from blade.cli import main as blade_main
+from blade.data.crops import CropBox
+from blade.keypoints.data import FLIP_PERMUTATION, crop_to_image, gaussian_heatmaps, image_to_crop
+from blade.keypoints.net import decode
+
+
+def test_target_heatmaps_decode_to_their_joints():
+    rng = np.random.default_rng(0)
+    joints = rng.uniform(8, 56, (22, 2))  # away from the border, where a peak has one neighbour
+    valid = np.ones(22, bool)
+    valid[5] = False
+    maps = gaussian_heatmaps(joints, valid, size=64, stride=4, sigma=1.5)
+    assert maps.shape == (22, 16, 16) and maps[5].abs().max() == 0
+    decoded, confidence = decode(maps[None], stride=4)
+    error = np.linalg.norm(decoded[0].numpy() - joints, axis=1)
+    assert error[valid].max() < 0.2  # the log-parabola refinement is exact for a Gaussian (away from edges)
+    assert confidence[0, valid].min() > 0.5 and confidence[0, 5] == 0
+
+
+def test_crop_pixels_map_back_to_the_image():
+    box = CropBox(-7, 12, 90)
+    uv = np.array([[0.0, 0.0], [37.5, 80.25], [-6.5, 101.0]])
+    assert np.allclose(crop_to_image(image_to_crop(uv, box, 64), box, 64), uv)
+    # the crop's first pixel centre is the image point x0 + side / (2 S) - 0.5
+    assert np.allclose(crop_to_image(np.zeros((1, 2)), box, 64), [[-7 + 90 / 128 - 0.5, 12 + 90 / 128 - 0.5]])
+
+
+def test_mirroring_swaps_left_and_right_joints_only():
+    for i, name in enumerate(JOINT_NAMES):
+        twin = JOINT_NAMES[FLIP_PERMUTATION[i]]
+        if name.startswith(("left", "right")):
+            assert twin.split("_", 1)[1] == name.split("_", 1)[1] and twin != name
+        else:
+            assert twin == name
+
+
+def test_train_and_score_the_heatmap_network(tiny_dataset, tmp_path, capsys):
+    run = tmp_path / "kp"
+    assert blade_main(["train-keypoints", "--config", "keypoints-tiny", "--data", str(tiny_dataset),
+                       "--out", str(run)]) == 0
+    checkpoint = run / "checkpoints" / "step_00000002.pt"
+    out = tmp_path / "eval"
+    assert blade_main(["eval-keypoints", "--checkpoint", str(checkpoint), "--data", str(tiny_dataset),
+                       "--split", "train", "--out", str(out)]) == 0
+    report = json.loads((out / "keypoints_eval.json").read_text())
+    row = report["rows"]["heatmap network"]["all"]
+    assert row["n"] == report["num_samples"] > 0 and 0 <= row["PCK@10"] <= 100
+    capsys.readouterr()
+    assert blade_main(["eval-keypoints", "--data", str(tiny_dataset), "--out", str(out)]) == 2
+    assert "nothing to score" in capsys.readouterr().err
+
+
+def test_decode_refines_towards_the_larger_neighbour_and_not_past_half_a_pixel():
+    maps = torch.full((1, 1, 8, 8), 1e-3)
+    maps[0, 0, 3, 3], maps[0, 0, 3, 4] = 1.0, 0.6
+    uv, _ = decode(maps, stride=1)
+    assert 3.0 < uv[0, 0, 0] <= 3.5 and uv[0, 0, 1] == 3.0
