@@ -116,16 +116,14 @@ def add_eval_keypoints_args(parser: argparse.ArgumentParser) -> None:
 
 
 def joint_sources(checkpoint: str | None, mediapipe: bool) -> dict:
-    """Named 2D sources (``joints_from`` callables) of the eval commands."""
+    """Named 2D sources (``joints_from`` callables) of ``eval-keypoints``."""
+    from blade.wild.landmarks import joint_source
+
     sources = {}
     if checkpoint:
-        from blade.keypoints.detector import KeypointDetector
-
-        sources["heatmap network"] = KeypointDetector(checkpoint)
+        sources["heatmap network"] = joint_source(checkpoint, "--checkpoint")
     if mediapipe:
-        from blade.wild.landmarks import MediaPipeJoints
-
-        sources["MediaPipe"] = MediaPipeJoints()
+        sources["MediaPipe"] = joint_source("mediapipe")
     return sources
 
 
@@ -194,14 +192,9 @@ def add_eval_lifter_args(parser: argparse.ArgumentParser) -> None:
 def run_eval_lifter(args: argparse.Namespace) -> int:
     """Evaluate the lifter rows, print the Markdown tables and where the files went."""
     from blade.pose.lift.evaluate import eval_lifter, markdown
+    from blade.wild.landmarks import joint_source
 
-    joints_from = None
-    if args.joints == "mediapipe":
-        joints_from = joint_sources(None, True)["MediaPipe"]
-    elif args.joints != "gt":
-        if not Path(args.joints).is_file():
-            raise ConfigError(f"--joints {args.joints!r}: use gt, mediapipe or a heatmap-network checkpoint file")
-        joints_from = joint_sources(args.joints, False)["heatmap network"]
+    joints_from = None if args.joints == "gt" else joint_source(args.joints)
     report = eval_lifter(args.base, args.data, args.split, args.out, control=args.control, tz_model=args.tz_model,
                          joints=args.joints, joints_from=joints_from, limit=args.limit,
                          train_data=args.train_data)
@@ -336,10 +329,13 @@ def add_evaluate_args(parser: argparse.ArgumentParser) -> None:
                         help="F^Tz checkpoint | gt | noisy:S (relative noise on the GT Tz) "
                              "(default: the shipped F^Tz)")
     parser.add_argument("--pose", default=None, metavar="SOURCE",
-                        help="F^pose checkpoint (control or finetuned) | gt (the label mesh) "
-                             "(default: the shipped F^pose)")
+                        help="F^pose checkpoint (image network: control or finetuned; or a lifter) | gt "
+                             "(the label mesh) (default: the shipped F^pose)")
     parser.add_argument("--base-pose", default=None, metavar="FILE",
                         help="the unconditioned base F^pose, for its own row (default: no such row)")
+    parser.add_argument("--joints", default="gt", metavar="SOURCE",
+                        help="2D joints a lifter --pose / --base-pose is given: gt | mediapipe | a "
+                             "heatmap-network checkpoint (default: gt; image networks ignore it)")
     parser.add_argument("--out", required=True, metavar="REPORT",
                         help="report folder (table.md, results.json, summary.csv, plots, index.html); "
                              "an interrupted run resumes there")
@@ -361,7 +357,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     pose = args.pose or str(default_checkpoint("pose"))
     out = evaluate(args.data, args.out, split=args.split, tz=tz, pose=pose,
                    base_pose=args.base_pose, limit=args.limit, workers=args.workers, device=args.device,
-                   mask=args.mask)
+                   mask=args.mask, joints=args.joints)
     print((out / "table.md").read_text())
     print(f"report: {out / 'index.html'}")
     return 0

@@ -119,6 +119,20 @@ def test_mediapipe_masks_replace_the_rendered_ones_and_are_scored_against_them(t
     assert json.loads((out / "evaluation.json").read_text())["mask"] == "mediapipe"
 
 
+def test_a_lifter_is_scored_on_the_label_joints_like_any_pose_network(tiny_dataset, tiny_models, tmp_path):
+    out = tmp_path / "lifter"
+    assert blade_main(["evaluate", "--data", str(tiny_dataset), "--split", "test", "--tz", "gt",
+                       "--pose", str(tiny_models["lifter"]), "--base-pose", str(tiny_models["lifter_base"]),
+                       "--joints", "gt", "--out", str(out), "--limit", "2"]) == 0
+    summary = summary_of(out)
+    lifter, oracle = summary["BLADE"]["all"], summary["oracle: GT pose and shape"]["all"]
+    assert lifter["PA-MPJPE"]["mean"] > 1.0 and oracle["PA-MPJPE"]["mean"] < 1e-6
+    # the control lifter two steps from its zero connections is (nearly) its base
+    base = summary["BLADE with the base F^pose (no Tz)"]["all"]
+    assert abs(lifter["PA-MPJPE"]["mean"] - base["PA-MPJPE"]["mean"]) < 5.0
+    assert json.loads((out / "evaluation.json").read_text()).get("joints", "gt") == "gt"
+
+
 def test_a_pose_network_of_another_body_model_is_one_line(capsys, tiny_dataset, tiny_models, smplx_model,
                                                          tmp_path):
     from blade.data.sources import MemorySource

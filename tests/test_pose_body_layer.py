@@ -38,3 +38,22 @@ def test_root_rotation_turns_the_whole_body(smplx_model):
     vertices_t, joints_t = layer(shape, turned)
     assert torch.allclose(vertices_t, vertices @ turn.transpose(-1, -2), atol=1e-5)
     assert torch.allclose(joints_t, joints @ turn.transpose(-1, -2), atol=1e-5)
+
+
+@pytest.mark.parametrize("model_name", ["anny_model", "smplx_model"])
+def test_a_vertex_subset_is_exactly_those_vertices_of_the_whole_body(model_name, request):
+    """Anny skins only the subset (its per-vertex tables cut for the call, then restored): the
+    subset and the joints must equal the whole body's, and the next whole-body call too."""
+    body_model = request.getfixturevalue(model_name)
+    rng = np.random.default_rng(3)
+    bodies = [body_model.sample_body(rng) for _ in range(3)]
+    shape = body_model.shape_tensor([b.shape for b in bodies])
+    rotations = roma.rotvec_to_rotmat(torch.tensor(np.stack([b.pose for b in bodies]), dtype=torch.float32))
+    index = torch.as_tensor(vertex_subset(len(body_model.vertex_part), 97))
+    with torch.no_grad():
+        whole, joints = body_model.pose_rotmat(shape, rotations)
+        part, part_joints = body_model.pose_rotmat(shape, rotations, index)
+        again, _ = body_model.pose_rotmat(shape, rotations)
+    assert part.shape == (3, len(index), 3)
+    assert torch.allclose(part, whole[:, index], atol=1e-6) and torch.allclose(part_joints, joints, atol=1e-6)
+    assert torch.equal(again, whole)

@@ -24,6 +24,7 @@ metacarpal bones being the hand parts; a vertex takes the part of its largest-we
 
 from __future__ import annotations
 
+import contextlib
 import ctypes.util
 import functools
 
@@ -111,6 +112,11 @@ def _min_rotation(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
                                  * angle[..., None])
 
 
+PER_VERTEX_TABLES = (("template_vertices", 0), ("blendshapes", 1), ("vertex_bone_weights", 0),
+                     ("vertex_bone_indices", 0))
+"""Anny's per-vertex buffers and their vertex axis: what a vertex subset cuts."""
+
+
 class AnnyBodyModel(BodyModel):
     """Anny bodies with phenotypes from ``AnnyConfig`` and poses from ``pose_source``.
     ``forward`` takes (B, 6) phenotypes in ``phenotype_labels`` order."""
@@ -135,6 +141,7 @@ class AnnyBodyModel(BodyModel):
         dominant = bones[np.arange(len(bones)), weights.argmax(1)]
         self.vertex_part = _bone_parts(labels, parents)[dominant]
         self._init_bone_tables(labels)
+        self._subset_key, self._subset = None, {}
 
     def _init_bone_tables(self, labels: list[str]) -> None:
         """Index tables from joints to bones, the joint-averaging matrix and rest offsets."""
@@ -191,8 +198,34 @@ class AnnyBodyModel(BodyModel):
     def forward(self, shape: torch.Tensor, pose: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         return self.pose_rotmat(shape, roma.rotvec_to_rotmat(pose))
 
-    def pose_rotmat(self, shape: torch.Tensor,
-                    rotations: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        out = self.anny(pose_parameters=self.bone_deltas(rotations), phenotype_kwargs=shape)
+    def pose_rotmat(self, shape: torch.Tensor, rotations: torch.Tensor,
+                    vertex_index: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """With ``vertex_index``, Anny blends and skins only those vertices (its bones have
+        blend shapes of their own, so the joints do not need the others): at 1,024 of the
+        13,718 vertices a training step's body model costs about a fifth."""
+        deltas = self.bone_deltas(rotations)
+        with self._only_vertices(vertex_index):
+            out = self.anny(pose_parameters=deltas, phenotype_kwargs=shape)
         joints = self.joint_average @ out["bone_poses"][:, :, :3, 3]
         return out["vertices"], joints
+
+    @contextlib.contextmanager
+    def _only_vertices(self, vertex_index: torch.Tensor | None):
+        """Anny's per-vertex tables cut to ``vertex_index`` for the duration (nothing if None)."""
+        if vertex_index is None:
+            yield
+            return
+        anny = self.anny
+        originals = {name: getattr(anny, name) for name, _ in PER_VERTEX_TABLES}
+        key = (vertex_index.data_ptr(), len(vertex_index), str(vertex_index.device))
+        if self._subset_key != key:
+            self._subset = {name: originals[name].index_select(axis, vertex_index.to(originals[name].device))
+                            for name, axis in PER_VERTEX_TABLES}
+            self._subset_key = key
+        try:
+            for name, table in self._subset.items():
+                setattr(anny, name, table)
+            yield
+        finally:
+            for name, table in originals.items():
+                setattr(anny, name, table)

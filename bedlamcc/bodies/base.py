@@ -124,11 +124,13 @@ class BodyModel(torch.nn.Module, abc.ABC):
         (B, V, 3) vertices and (B, 22, 3) joints, float32, in the body frame."""
 
     @abc.abstractmethod
-    def pose_rotmat(self, shape: torch.Tensor,
-                    rotations: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def pose_rotmat(self, shape: torch.Tensor, rotations: torch.Tensor,
+                    vertex_index: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """``forward`` with the pose as (B, 22, 3, 3) rotation matrices (the axis-angle pose's
         ``roma.rotvec_to_rotmat``, same convention): differentiable in ``shape`` and
-        ``rotations``, for training (no axis-angle round trip, which is ill-conditioned near pi)."""
+        ``rotations``, for training (no axis-angle round trip, which is ill-conditioned near pi).
+        ``vertex_index`` (long, V'): return only those vertices (a backend may then skip the
+        work of the others); the joints are the same either way."""
 
     @property
     def device(self) -> torch.device:

@@ -199,12 +199,13 @@ class SmplxBodyModel(BodyModel):
         full_pose = torch.cat([pose, pose.new_zeros(len(pose), NUM_JOINTS - 22, 3)], 1)
         return self._skin(shape, full_pose.reshape(len(pose), -1) + self.smplx.pose_mean, True)
 
-    def pose_rotmat(self, shape: torch.Tensor,
-                    rotations: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def pose_rotmat(self, shape: torch.Tensor, rotations: torch.Tensor,
+                    vertex_index: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         # pose_mean is zero on the 22 body joints: only jaw, eyes and hands carry a mean pose
         rest = roma.rotvec_to_rotmat(self.smplx.pose_mean[22 * 3:].view(-1, 3).to(rotations))
         full = torch.cat([rotations, rest.expand(len(rotations), -1, -1, -1)], 1)
-        return self._skin(shape, full, False)
+        vertices, joints = self._skin(shape, full, False)
+        return (vertices if vertex_index is None else vertices[:, vertex_index]), joints
 
     def _skin(self, shape: torch.Tensor, full_pose: torch.Tensor,
               pose2rot: bool) -> tuple[torch.Tensor, torch.Tensor]:

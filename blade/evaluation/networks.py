@@ -1,7 +1,9 @@
 """F^Tz and F^pose as the evaluation sees them: Tz and pelvis-relative meshes for decoded samples.
 
 Sources: ``--tz`` is a Tz source (:mod:`blade.tz.source`: a F^Tz checkpoint, ``gt`` or ``noisy:S``);
-``--pose`` a F^pose checkpoint (control or finetuned, run by :mod:`blade.pose.inference`) or ``gt``; ``--base-pose`` optionally the unconditioned base network; ``--mask`` the person mask
+``--pose`` a F^pose checkpoint (control or finetuned, run by :mod:`blade.pose.inference`; or a
+lifter, :mod:`blade.pose.lift.inference`, given the 2D joints of ``--joints``) or ``gt``;
+``--base-pose`` optionally the unconditioned base network (image or lifter); ``--mask`` the person mask
 that F^Tz crops and the solver fits: ``gt`` (the rendered mask) or ``mediapipe`` (MediaPipe's
 segmentation of the RGB, as on photos, :mod:`blade.wild.person_mask`). Every network runs in eval
 mode, F^Tz on the CPU (as in every command), F^pose on ``device``, one sample at a time: kernels differ with the batch size in
@@ -17,8 +19,11 @@ import numpy as np
 from bedlamcc.errors import ConfigError
 from blade.metrics import mask_iou_percent
 from blade.pose.inference import load_pose_model
+from blade.pose.lift.inference import load_lifter_model
+from blade.training.checkpoint import load_checkpoint
 from blade.training.devices import pick_device
 from blade.tz.source import parse_tz_source, tz_resolver
+from blade.wild.landmarks import joint_source
 
 MASK_SOURCES = ("gt", "mediapipe")
 """Where the person mask given to F^Tz and the solver comes from."""
@@ -36,15 +41,16 @@ class Networks:
     """The evaluation's predictors (see the module docstring)."""
 
     def __init__(self, tz: str, pose: str, base_pose: str | None, body_model, device: str = "cpu",
-                 mask: str = "gt"):
+                 mask: str = "gt", joints: str = "gt"):
         self.device = pick_device(device)
         self.tz_source = parse_tz_source(tz)
         self.resolve_tz = tz_resolver(self.tz_source)
         self.pose = self.base = None
+        self._joints_spec, self._joints_from = joints, None
         if pose != "gt":
-            self.pose = load_pose_model(_existing(pose, "--pose"), self.device, body_model)
+            self.pose = self._mesh_model(_existing(pose, "--pose"), body_model)
         if base_pose is not None:
-            self.base = load_pose_model(_existing(base_pose, "--base-pose"), self.device, body_model)
+            self.base = self._mesh_model(_existing(base_pose, "--base-pose"), body_model)
         if mask not in MASK_SOURCES:
             raise ConfigError(f"--mask {mask!r}: use one of {', '.join(MASK_SOURCES)}")
         self.mask_source, self._segmenter = mask, None
@@ -85,14 +91,39 @@ class Networks:
         if kind == "gt" or (kind == "pose" and self.pose is None):
             return [ground_truth_mesh(s["labels"]) for s in samples]
         model = self.pose if kind == "pose" else self.base
-        meshes = self._timed(lambda: [model.predict(s["rgb"], float(tz[i])) for i, s in enumerate(samples)])
+        meshes = self._timed(lambda: [model(s, float(tz[i])) for i, s in enumerate(samples)])
         return [(mesh["vertices"], mesh["joints"]) for mesh in meshes]
+
+    def _mesh_model(self, path: Path, body_model):
+        """``predict(sample, tz) -> mesh dict`` of an image F^pose or a lifter checkpoint (the
+        lifter given the 2D joints of ``--joints``, computed once per sample for every row)."""
+        if load_checkpoint(path)["task"] != "lifter":
+            model = load_pose_model(path, self.device, body_model)
+            return lambda sample, tz: model.predict(sample["rgb"], tz)
+        lifter = load_lifter_model(path, body_model)
+        if self._joints_from is None:
+            self._joints_from = _per_sample(joint_source(self._joints_spec))
+        return lambda sample, tz: lifter.predict(*self._joints_from(sample), tz)
 
     def _timed(self, run):
         start = time.perf_counter()
         result = run()
         self.seconds += time.perf_counter() - start
         return result
+
+
+def _per_sample(joints_from):
+    """``joints_from`` remembered for the last few sample keys (a chunk's rows share them)."""
+    memo: dict = {}
+
+    def lookup(sample: dict):
+        key = sample["key"]
+        if key not in memo:
+            if len(memo) > 64:
+                memo.clear()
+            memo[key] = joints_from(sample)
+        return memo[key]
+    return lookup
 
 
 def _existing(text: str, option: str) -> Path:

@@ -1,4 +1,4 @@
-"""``blade evaluate``: image -> F^Tz -> F^pose(image, Tz) -> camera -> scored, on a split.
+"""``blade evaluate``: image -> F^Tz -> F^pose(image or 2D joints, Tz) -> camera -> scored, on a split.
 
 Samples are taken in key order, in chunks: the networks run on a chunk in the main process,
 then every row of :func:`blade.evaluation.rows.table_rows` is solved and scored per sample,
@@ -43,11 +43,15 @@ class EvaluationRun:
     base_pose: str | None
     limit: int | None
     mask: str = "gt"
+    joints: str = "gt"
 
     def record(self, rows) -> dict:
-        return {"data": str(Path(self.data).resolve()), "split": self.split, "tz": self.tz,
-                "pose": self.pose, "base_pose": self.base_pose, "limit": self.limit,
-                "mask": self.mask, "rows": [r.as_dict() for r in rows]}
+        record = {"data": str(Path(self.data).resolve()), "split": self.split, "tz": self.tz,
+                  "pose": self.pose, "base_pose": self.base_pose, "limit": self.limit,
+                  "mask": self.mask, "rows": [r.as_dict() for r in rows]}
+        if self.joints != "gt":  # runs of image networks keep the record they always had
+            record["joints"] = self.joints
+        return record
 
 
 def open_results(out: Path, record: dict) -> set[str]:
@@ -95,7 +99,8 @@ def read_results(out: Path) -> list[dict]:
 
 def evaluate(data_dir: str | Path, out: str | Path, *, split: str = "test", tz: str, pose: str,
              base_pose: str | None = None, limit: int | None = None, workers: int = 1,
-             chunk: int = 16, device: str = "cpu", mask: str = "gt", show_progress: bool = True) -> Path:
+             chunk: int = 16, device: str = "cpu", mask: str = "gt", joints: str = "gt",
+             show_progress: bool = True) -> Path:
     """Score every row on ``split`` of ``data_dir`` into ``out`` and write the report there;
     returns ``out``. Resumes a partial run of the same arguments."""
     out, source = Path(out), ShardSource(data_dir)
@@ -105,9 +110,9 @@ def evaluate(data_dir: str | Path, out: str | Path, *, split: str = "test", tz: 
         raise DatasetError(f"{data_dir} has no {split!r} samples (splits: {manifest['splits']})")
     topology = load_topology(Path(data_dir))
     body_model = make_body_model(DatasetConfig.model_validate(manifest["config"]).body)
-    networks = Networks(tz, pose, base_pose, body_model, device, mask)
+    networks = Networks(tz, pose, base_pose, body_model, device, mask, joints)
     rows = table_rows(has_base=base_pose is not None)
-    run = EvaluationRun(str(data_dir), split, tz, pose, base_pose, limit, mask)
+    run = EvaluationRun(str(data_dir), split, tz, pose, base_pose, limit, mask, joints)
     done = open_results(out, run.record(rows))
     pending = (r for r in split_records(source, split, limit) if r["__key__"] not in done)
     bar = tqdm(total=total, initial=len(done), desc=f"evaluate {split}", unit="image",

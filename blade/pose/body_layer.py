@@ -43,9 +43,7 @@ class BodyLayer(nn.Module):
                 ) -> tuple[torch.Tensor, torch.Tensor]:
         """(B, S) shape, (B, 22, 3, 3) rotations -> (B, V', 3) vertices, (B, 22, 3) joints,
         pelvis-relative, camera axes, metres, float32."""
-        vertices, joints = self.body_model.pose_rotmat(shape.float(), rotations.float())
-        if self.vertex_index is not None:
-            vertices = vertices[:, self.vertex_index]
+        vertices, joints = self.body_model.pose_rotmat(shape.float(), rotations.float(), self.vertex_index)
         pelvis = joints[:, :1]
         # row vectors: C^T x  ==  x @ C
         return (vertices - pelvis) @ self.from_body, (joints - pelvis) @ self.from_body

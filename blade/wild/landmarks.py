@@ -59,3 +59,31 @@ class MediaPipeJoints:
 
     def __call__(self, sample: dict) -> tuple[np.ndarray, np.ndarray]:
         return self.image_joints(np.asarray(sample["rgb"]))
+
+
+def label_joints(sample: dict) -> tuple[np.ndarray, np.ndarray]:
+    """A rendered sample's own 2D joints: ``joints_2d`` and the joints in the image."""
+    labels = sample["labels"]
+    return np.asarray(labels.joints_2d, np.float64), np.asarray(labels.joints_in_image, bool)
+
+
+JOINT_SOURCES = "gt | mediapipe | a heatmap-network checkpoint"
+
+
+def joint_source(spec: str, option: str = "--joints"):
+    """``joints_from(sample) -> (uv, valid)`` named by ``spec``: ``gt`` (:func:`label_joints`),
+    ``mediapipe`` (:class:`MediaPipeJoints`) or the path of a heatmap-network checkpoint
+    (:class:`blade.keypoints.detector.KeypointDetector`, on the sample's mask); ConfigError otherwise."""
+    from pathlib import Path
+
+    from bedlamcc.errors import ConfigError
+
+    if spec == "gt":
+        return label_joints
+    if spec == "mediapipe":
+        return MediaPipeJoints()
+    if not Path(spec).is_file():
+        raise ConfigError(f"{option} {spec!r}: use {JOINT_SOURCES} file")
+    from blade.keypoints.detector import KeypointDetector
+
+    return KeypointDetector(spec)

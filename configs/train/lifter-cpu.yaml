@@ -3,11 +3,11 @@
 # corrupted as detectors err. Base without Tz, then the Tz-conditioned control stage:
 #   blade train-lifter --config lifter-cpu --out runs/lifter-base
 #   blade train-lifter --config lifter-cpu --out runs/lifter-control \
-#       --set stage=control --set base_checkpoint=runs/lifter-base/checkpoints/step_00003000.pt
+#       --set stage=control --set base_checkpoint=runs/lifter-base/checkpoints/step_00006000.pt
 name: lifter-cpu
 seed: 0
-steps: 3000
-checkpoint_every: 500
+steps: 6000
+checkpoint_every: 1000
 keep_checkpoints: 2
 log_every: 25
 device: cpu
