@@ -375,6 +375,9 @@ def add_predict_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--keypoints", default=None, metavar="FILE",
                         help="a heatmap-network checkpoint (train-keypoints): 2D joints where MediaPipe finds none")
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for NAME.json, NAME.ply, NAME_overlay.png")
+    parser.add_argument("--strict", action="store_true",
+                        help="exit 1 when a prediction fails a plausibility check (mesh behind the camera, "
+                             "field of view, Tz range, 2D joints off the mesh); its files are still written")
     parser.add_argument("--mask", default=None, metavar="MASK_OR_FOLDER",
                         help="your own person masks instead of MediaPipe's: one image, or a folder "
                              "holding NAME.png per photo (default: MediaPipe)")
@@ -386,7 +389,8 @@ def run_predict(args: argparse.Namespace) -> int:
     from blade.wild.run import predict_photos
 
     return predict_photos(args.inputs, Path(args.out), tz=args.tz, pose=args.pose, masks=args.mask,
-                          device=args.device, lifter=args.lifter, keypoints=args.keypoints)
+                          device=args.device, lifter=args.lifter, keypoints=args.keypoints,
+                          strict=args.strict)
 
 
 # --- export ------------------------------------------------------------------------------------

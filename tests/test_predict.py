@@ -129,3 +129,19 @@ def test_the_lifter_takes_mediapipe_joints_and_says_so(capsys, photos, tiny_mode
     assert np.array(result["rotations"]).shape == (22, 3, 3) and result["T"][2] > 0
     code, _ = run_predict(capsys, photos / "astronaut_large.png", *common, "--out", tmp_path / "plain")
     assert json.loads((tmp_path / "plain" / "astronaut_large.json").read_text())["pose_source"] == "image network"
+
+
+def test_checks_are_in_the_json_a_summary_line_is_printed_and_strict_fails_on_them(capsys, photos, tiny_models,
+                                                                                  tmp_path):
+    out = tmp_path / "out"
+    code, captured = run_predict(capsys, photos / "astronaut_large.png", "--tz", tiny_models["tz"], "--pose",
+                                 tiny_models["pose"], "--out", out, "--strict")
+    result = json.loads((out / "astronaut_large.json").read_text())
+    names = [c["name"] for c in result["checks"]]
+    assert names[:3] == ["mesh_in_front", "field_of_view", "tz_in_range"]
+    failed = [c for c in result["checks"] if not c["ok"]]
+    assert code == (1 if failed else 0)
+    assert captured.out.startswith("astronaut_large: Tz ") and "body from image network" in captured.out
+    for check in failed:
+        assert f"warning: {photos / 'astronaut_large.png'}: {check['message']}" in captured.err
+    assert result["notes"] == ["the person is cut off by the image border (bottom)"] or not result["notes"]

@@ -15,6 +15,7 @@ convention, ``blade.pose.targets``).
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +30,7 @@ from blade.pose.inference import load_pose_model
 from blade.pose.lift.inference import load_lifter_model
 from blade.training.devices import pick_device
 from blade.tz.source import TzPredictor
+from blade.wild.checks import run_checks
 from blade.wild.images import ImageInputError, Photo, photo_from_array, read_photo, resize_mask
 from blade.wild.landmarks import landmarks_to_joints
 
@@ -61,6 +63,20 @@ class Prediction:
     seconds: float = 0.0
     warnings: list[str] = field(default_factory=list)
     pose_source: str = "image network"
+    checks: list[dict] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def failed_checks(self) -> list[dict]:
+        return [check for check in self.checks if not check["ok"]]
+
+    def summary_line(self) -> str:
+        """One line: the camera, the fit, where the body came from and the failed checks."""
+        fov = math.degrees(2 * math.atan(self.image_size[0] / (2 * self.f_px)))
+        failed = self.failed_checks
+        verdict = f"{len(failed)} check(s) failed: {', '.join(c['name'] for c in failed)}" if failed else "all checks passed"
+        return (f"{self.name}: Tz {self.tz:.2f} m, f {self.f_px:.0f} px ({fov:.0f} degrees), mask IoU "
+                f"{self.mask_iou_percent:.0f} %, body from {self.pose_source}; {verdict}")
 
     def to_json(self) -> dict:
         return {"name": self.name, "image_size": self.image_size, "body_model": self.body_model,
@@ -68,7 +84,8 @@ class Prediction:
                 "shape": self.shape.tolist(), "rotations": self.rotations.tolist(),
                 "joints_cam": self.joints_cam.tolist(), "joints_2d": self.joints_2d.tolist(),
                 "mask_iou_percent": self.mask_iou_percent, "seconds": self.seconds,
-                "warnings": self.warnings, "pose_source": self.pose_source,
+                "warnings": self.warnings, "pose_source": self.pose_source, "checks": self.checks,
+                "notes": self.notes,
                 "conventions": "OpenCV camera, metres; K in px of the original image (pixel "
                                "centres on integers); rotations: row 0 root in camera frame"}
 
@@ -105,25 +122,29 @@ class Predictor:
         start = time.perf_counter()
         work_mask, landmarks = self._work_mask(photo, mask)
         tz = self.tz_model.crop_tz(photo.work, work_mask)
-        mesh, source = self._body(photo, work_mask, landmarks, tz)
+        (mesh, source), joints_2d = self._body(photo, work_mask, landmarks, tz)
         solution = solve_camera(mesh["vertices"], self.pose_model.body_model.faces, work_mask, tz)
         result = self._result(photo, work_mask, solution, mesh, time.perf_counter() - start)
         result.pose_source = source
+        uv, valid = joints_2d if joints_2d is not None else landmarks_to_joints(landmarks, photo.work.shape[1::-1])
+        result.checks = run_checks(result, (uv + 0.5) / photo.scale - 0.5, valid)
+        result.warnings = [check["message"] for check in result.failed_checks]
         return result
 
-    def _body(self, photo: Photo, work_mask: np.ndarray, landmarks, tz: float) -> tuple[dict, str]:
-        """The mesh given Tz and the name of where it came from (see the module docstring)."""
+    def _body(self, photo: Photo, work_mask: np.ndarray, landmarks, tz: float):
+        """((mesh given Tz, where it came from), the 2D joints the lifter used in work-image px
+        or None): see the module docstring."""
         if self.lifter is not None:
             height, width = photo.work.shape[:2]
             uv, valid = landmarks_to_joints(landmarks, (width, height))
             if (valid & self.lifter.input_joints).sum() >= MIN_JOINTS:
-                return self.lifter.predict(uv, valid, tz), "lifter on MediaPipe joints"
+                return (self.lifter.predict(uv, valid, tz), "lifter on MediaPipe joints"), (uv, valid)
             if self.keypoints is not None:
                 uv, valid, _ = self.keypoints.image_joints(photo.work, work_mask)
                 if (valid & self.lifter.input_joints).sum() >= MIN_JOINTS:
-                    return self.lifter.predict(uv, valid, tz), "lifter on heatmap-network joints"
-            return self.pose_model.predict(photo.work, tz), "image network (no 2D source found the joints)"
-        return self.pose_model.predict(photo.work, tz), "image network"
+                    return (self.lifter.predict(uv, valid, tz), "lifter on heatmap-network joints"), (uv, valid)
+            return (self.pose_model.predict(photo.work, tz), "image network (no 2D source found the joints)"), None
+        return (self.pose_model.predict(photo.work, tz), "image network"), None
 
     def _work_mask(self, photo: Photo, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
         """The person mask on the work image and MediaPipe's landmarks (None when MediaPipe did
@@ -151,12 +172,12 @@ class Predictor:
         K[:2, :2] /= s
         K[:2, 2] = (K[:2, 2] + 0.5) / s - 0.5
         joints_cam = mesh["joints"] + solution.T
-        warnings = []
+        notes = []
         touching = [side for side, edge in (("left", work_mask[:, 0]), ("right", work_mask[:, -1]),
                                             ("top", work_mask[0]), ("bottom", work_mask[-1]))
                     if edge.mean() > 0.1]
-        if touching:
-            warnings.append(f"the person is cut off by the image border ({', '.join(touching)})")
+        if touching:  # the normal case at close range: recorded, not warned about
+            notes.append(f"the person is cut off by the image border ({', '.join(touching)})")
         height, width = photo.original.shape[:2]
         return Prediction(
             name=photo.name, image_size=[width, height], K=K, f_px=float(K[0, 0]), T=solution.T,
@@ -164,7 +185,7 @@ class Predictor:
             joints_2d=project(joints_cam, K), mask_iou_percent=float(solution.iou),
             vertices_cam=mesh["vertices"] + solution.T, faces=self.pose_model.body_model.faces,
             mask=resize_mask(work_mask, (height, width)), body_model=self.pose_model.body_model.name,
-            seconds=seconds, warnings=warnings)
+            seconds=seconds, notes=notes)
 
 
 def _as_photo(image, name: str) -> Photo:

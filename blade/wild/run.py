@@ -1,6 +1,7 @@
 """``blade predict``: every photo of the inputs through :class:`Predictor`, files per photo,
 a contact sheet and a summary. A bad photo (not an image, no person, a mask of the wrong
-size) is one line naming it; the others are still processed and the exit code is 1."""
+size) is one line naming it; the others are still processed and the exit code is 1. Each done
+photo gets a summary line; a failed plausibility check is a ``warning:`` line."""
 from __future__ import annotations
 
 import json
@@ -29,8 +30,11 @@ def mask_for(photo, masks: str | None):
 
 
 def predict_photos(inputs: list[str], out: Path, *, tz=None, pose=None, masks=None,
-                   device: str = "cpu", predictor=None, lifter=None, keypoints=None) -> int:
-    """Run the whole command; returns its exit code (0: every photo done, 1: some failed)."""
+                   device: str = "cpu", predictor=None, lifter=None, keypoints=None,
+                   strict: bool = False) -> int:
+    """Run the whole command; returns its exit code (0: every photo done, 1: some failed, or with
+    ``strict`` some prediction failed a plausibility check, :mod:`blade.wild.checks`; its files
+    are written all the same)."""
     paths = expand_inputs(inputs)
     if not paths:
         raise ImageInputError(f"no JPEG/PNG/WebP images in {', '.join(map(str, inputs))}")
@@ -46,7 +50,11 @@ def predict_photos(inputs: list[str], out: Path, *, tz=None, pose=None, masks=No
             continue
         write_prediction(prediction, photo, out)
         for warning in prediction.warnings:
-            print(f"blade predict: {path}: {warning}", file=sys.stderr)
+            print(f"warning: {path}: {warning}", file=sys.stderr)
+        print(prediction.summary_line())
+        if strict and prediction.failed_checks:
+            failed.append({"image": str(path), "error": "failed checks: "
+                           + ", ".join(c["name"] for c in prediction.failed_checks)})
         done.append((photo, prediction))
     out.mkdir(parents=True, exist_ok=True)
     if done:

@@ -34,14 +34,17 @@ class JointNoiseConfig(Strict):
     """How training corrupts the 2D joints (per example, drawn from its generator): Gaussian
     jitter with a standard deviation drawn in [0, ``jitter``] x the box size; each joint
     dropped with a probability drawn in [0, ``drop``]; with probability ``limb_drop`` one whole
-    limb (:data:`LIMBS`) dropped; with probability ``outlier`` per joint a displacement of
-    ``outlier_size`` x the box in a random direction (a joint detected on the wrong limb)."""
+    limb (:data:`LIMBS`) dropped; each joint, with a probability drawn in [0, ``outlier``],
+    displaced by ``outlier_size`` x the box in a random direction (a joint found on the wrong
+    limb). Drawing each level per example mixes clean and badly detected inputs. The defaults
+    follow the heatmap network's errors on cpu-study-val (median 6 % of the box, 12 % of joints
+    off by more than 20 %, recall 82 %; ``docs/results/lifter.md``)."""
 
-    jitter: float = Field(0.02, ge=0, le=0.5)
-    drop: float = Field(0.1, ge=0, le=1)
-    limb_drop: float = Field(0.1, ge=0, le=1)
-    outlier: float = Field(0.01, ge=0, le=1)
-    outlier_size: float = Field(0.2, ge=0, le=2)
+    jitter: float = Field(0.06, ge=0, le=0.5)
+    drop: float = Field(0.25, ge=0, le=1)
+    limb_drop: float = Field(0.15, ge=0, le=1)
+    outlier: float = Field(0.2, ge=0, le=1)
+    outlier_size: float = Field(0.3, ge=0, le=2)
 
 
 def joint_box(uv: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -65,7 +68,7 @@ def corrupt(uv: np.ndarray, valid: np.ndarray, cfg: JointNoiseConfig, rng: np.ra
     uv, valid = np.asarray(uv, np.float64).copy(), np.asarray(valid, bool).copy()
     size = joint_box(uv, valid)[2]
     uv += rng.normal(0.0, rng.uniform(0.0, cfg.jitter) * size, uv.shape)
-    outliers = rng.random(len(uv)) < cfg.outlier
+    outliers = rng.random(len(uv)) < rng.uniform(0.0, cfg.outlier)
     angle = rng.uniform(0.0, 2 * np.pi, len(uv))
     uv[outliers] += (cfg.outlier_size * size * np.stack([np.cos(angle), np.sin(angle)], -1))[outliers]
     valid &= rng.random(len(uv)) >= rng.uniform(0.0, cfg.drop)
