@@ -96,3 +96,18 @@ def test_the_astronaut_gets_a_plausible_depth_and_a_fitting_silhouette():
     assert result.mask_iou_percent >= 80, result.mask_iou_percent
     assert np.isfinite(result.vertices_cam).all() and result.f_px > 0
     json.dumps(result.to_json())
+
+
+def test_the_shipped_pose_model_takes_its_tz_from_the_shipped_tz_model(tmp_path, monkeypatch):
+    """Its recorded Tz source is a path on the machine that trained it: eval-pose must not ask
+    for that file on every other machine."""
+    from bedlamcc.errors import ConfigError
+    from blade.pose.evaluate import recorded_tz_source
+    from blade.pose.task import PoseTask
+    from blade.training.checkpoint import load_trained_model
+
+    monkeypatch.chdir(tmp_path)  # wherever the user is, the training machine's runs/ is not
+    _, cfg = load_trained_model(default_checkpoint("pose"), PoseTask())
+    assert recorded_tz_source(default_checkpoint("pose"), cfg) == str(default_checkpoint("tz"))
+    with pytest.raises(ConfigError, match="pass --tz"):
+        recorded_tz_source(tmp_path / "elsewhere.pt", cfg)

@@ -25,10 +25,11 @@ import roma
 import torch
 from tqdm import tqdm
 
-from bedlamcc.errors import DatasetError
+from bedlamcc.errors import ConfigError, DatasetError
 from blade.data.sources import SampleSource, ShardSource
 from blade.data.stream import make_loader
 from blade.metrics import band_masks, mpjpe, pa_mpjpe, pve
+from blade.models.default import DEFAULT_DIR, default_checkpoint
 from blade.pose.config import PoseLossConfig, PoseTrainConfig, require_body_model
 from blade.pose.figures import errors_vs_tz_figure, mesh_overlay_figure, pick_tiles
 from blade.pose.task import PoseTask
@@ -151,6 +152,19 @@ def overlay_tiles(model, task: PoseTask, source: SampleSource, split: str, cfg: 
     return tiles
 
 
+def recorded_tz_source(checkpoint: str | Path, cfg: PoseTrainConfig) -> str:
+    """The Tz source a checkpoint was trained with, as usable here: a shipped model's recorded
+    F^Tz path (a path on the machine that trained it) becomes the shipped F^Tz; any other
+    checkpoint path that is not here is a ConfigError asking for ``--tz``."""
+    source = parse_tz_source(cfg.tz_source, "tz_source", must_exist=False)
+    if source.kind != "checkpoint" or source.path.is_file():
+        return cfg.tz_source
+    if Path(checkpoint).resolve().parent == DEFAULT_DIR:
+        return str(default_checkpoint("tz"))
+    raise ConfigError(f"{checkpoint} was trained with Tz from {cfg.tz_source}, which is not here: "
+                      f"pass --tz gt | noisy:S | a F^Tz checkpoint")
+
+
 def _tz_label(cfg: PoseTrainConfig, shuffle_tz: bool) -> str:
     if not cfg.uses_tz:
         return "unused"
@@ -180,7 +194,7 @@ def eval_pose(checkpoint: str | Path, data_dir: str | Path | None, split: str = 
     if tz_source is not None:
         parse_tz_source(tz_source, "--tz")  # before the mean body reads the whole train split
     updates = {"data": cfg.data.model_copy(update={"batch_size": batch_size or cfg.data.batch_size}),
-               "tz_source": tz_source or cfg.tz_source}
+               "tz_source": tz_source or recorded_tz_source(checkpoint, cfg)}
     cfg = cfg.model_copy(update=updates)
     task = PoseTask(body_model, PoseLossConfig(vertex_subset=None))
     source = source or ShardSource(data_dir)
