@@ -21,6 +21,6 @@ data:
   batch_size: 64
   num_workers: 1
   shuffle_buffer: 1024
-  noise: {jitter: 0.02, drop: 0.1, limb_drop: 0.1, outlier: 0.01, outlier_size: 0.2}
+  noise: {jitter: 0.06, drop: 0.25, limb_drop: 0.15, outlier: 0.2, outlier_size: 0.3}   # as the heatmap network errs
 optim: {lr: 1.0e-3, weight_decay: 0.01, warmup_steps: 200, min_lr_ratio: 0.02, grad_clip: 1.0}
 loss: {w_shape: 1.0, w_pose: 1.0, w_joints: 5.0, w_vertices: 5.0, w_reproject: 1.0, vertex_subset: 1024}
