@@ -8,8 +8,10 @@ per-joint chordal mean rotation, root in the camera frame included, as in
 :mod:`blade.pose.evaluate`). Metrics: MPJPE, PA-MPJPE, PVE (mm, pelvis-relative, camera
 axes), mean and median overall and per band of true Tz.
 
-Writes ``lifter_eval.json``, ``lifter_eval.md`` and ``lifter_predictions.csv`` (per sample and
-row) to ``out_dir`` (default ``RUN/eval-lifter/{split}-step_N`` of the base checkpoint).
+Writes ``lifter_eval.json``, ``lifter_eval.md``, ``lifter_predictions.csv`` (per sample and
+row) and ``lifter_overlays.png`` (the best, median and worst samples of the first control row,
+or of the base without a control: label mesh | predicted mesh) to ``out_dir`` (default
+``RUN/eval-lifter/{split}-step_N`` of the base checkpoint).
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ from bedlamcc.errors import DatasetError
 from blade.data.sources import SampleSource, ShardSource
 from blade.data.stream import make_loader
 from blade.pose.evaluate import METRICS, band_table, pose_errors
+from blade.pose.figures import mesh_overlay_figure, pick_tiles
 from blade.pose.lift.config import LiftLossConfig
 from blade.pose.lift.data import JointsFrom
 from blade.pose.lift.task import LIFTER, LiftTask
@@ -100,6 +103,37 @@ def cached(joints_from: JointsFrom | None) -> JointsFrom | None:
     return lookup
 
 
+@torch.no_grad()
+def overlay_tiles(model, task: LiftTask, source: SampleSource, split: str, cfg, keys: list[str],
+                  errors: dict[str, np.ndarray], *, tz_source: str, joints_from: JointsFrom | None) -> list[dict]:
+    """The best, median and worst samples by PA-MPJPE (:func:`blade.pose.figures.pick_tiles`):
+    label and predicted meshes, both placed with the label camera, the prediction as in the row."""
+    from torch.utils.data import default_collate
+
+    picked = pick_tiles(keys, errors["PA-MPJPE"])
+    wanted = {key for _, key in picked}
+    samples = {}
+    for unit in source.units(split):
+        for record in source.records(unit):
+            key = record.get("__key__", record.get("key"))
+            if key in wanted and source.split_of(record) == split:
+                samples[key] = source.decode(record)
+    stream = task.make_stream(source, split, cfg, train=False, tz_source=tz_source, joints_from=joints_from)
+    index = {key: i for i, key in enumerate(keys)}
+    tiles = []
+    for label, key in picked:
+        sample = samples[key]
+        batch = default_collate([stream.example(sample, None)])
+        out = task.forward(model.eval(), batch, torch.device("cpu"))
+        labels = sample["labels"]
+        tiles.append({"label": label, "key": key, "rgb": np.asarray(sample["rgb"]),
+                      "K": np.asarray(labels.K, np.float64), "T": np.asarray(labels.T, np.float64),
+                      "gt": (batch["vertices"][0].double().numpy(), batch["joints"][0].double().numpy()),
+                      "pred": (out["vertices"][0].double().numpy(), out["joints"][0].double().numpy()),
+                      "errors": {m: float(errors[m][index[key]]) for m in METRICS}})
+    return tiles
+
+
 def markdown(report: dict) -> str:
     """Mean PA-MPJPE / MPJPE per row and band, then the overall table (mm)."""
     bands = [b for b in next(iter(report["rows"].values())) if b != "all"]
@@ -159,5 +193,10 @@ def eval_lifter(base: str | Path, data_dir: str | Path | None, split: str = "tes
     writer.markdown("lifter_eval.md", markdown(report))
     writer.csv("lifter_predictions.csv", ["key", "tz_gt", *(f"{r}: {m}" for r in per_sample for m in METRICS)],
                zip(keys, tz_gt, *(per_sample[r][m] for r in per_sample for m in METRICS)))
+    shown = "control, Tz: GT" if control is not None else "base (no Tz)"  # the figure's row
+    _, model, cfg, tz, _ = next(run for run in runs if run[0] == shown)
+    tiles = overlay_tiles(model, task, source, split, cfg, keys, per_sample[shown], tz_source=tz,
+                          joints_from=joints_from)
+    writer.figure("lifter_overlays.png", mesh_overlay_figure(tiles, body_model.faces))
     report["out_dir"] = str(out)
     return report
