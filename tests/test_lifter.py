@@ -156,3 +156,4 @@ def test_eval_lifter_writes_the_table5_rows(tiny_models, tiny_dataset, tmp_path,
     base, gt = (report["rows"][r]["all"]["PA-MPJPE"]["mean"] for r in ("base (no Tz)", "control, Tz: GT"))
     assert abs(base - gt) < 5.0
     assert "PA-MPJPE" in (out / "lifter_eval.md").read_text()
+    assert (out / "lifter_overlays.png").stat().st_size > 1000
