@@ -51,3 +51,11 @@ class BodyLayer(nn.Module):
     def from_6d(self, shape: torch.Tensor, sixd: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``forward`` with (B, 22, 6) 6D rotations (``blade.geometry.rotations``)."""
         return self(shape, sixd_to_rotmat(sixd))
+
+
+def mesh_prediction(layer: BodyLayer, shape: torch.Tensor, rotations: torch.Tensor) -> dict[str, torch.Tensor]:
+    """A network's ``shape`` (B, S) and ``rotations`` (B, 22, 3, 3) posed through ``layer`` in
+    float32 whatever the autocast: ``shape``, ``rotations``, ``joints``, ``vertices``."""
+    with torch.autocast(shape.device.type, enabled=False):
+        vertices, joints = layer(shape.float(), rotations.float())
+    return {"shape": shape.float(), "rotations": rotations.float(), "joints": joints, "vertices": vertices}

@@ -49,17 +49,21 @@ class PoseModel:
                 "rotations": out["rotations"][0].double().cpu().numpy()}
 
 
-def load_pose_model(path: str | Path, device: torch.device, body_model=None) -> PoseModel:
-    """The pose checkpoint ``path`` on ``device``. ``body_model``: the dataset's (checked with
-    :func:`require_body_model`); None builds the checkpoint's own, which needs no user file only
-    for Anny (an SMPL-X checkpoint needs the dataset's, made from your licensed model file)."""
-    path = Path(path)
-    theirs = load_checkpoint(path, "pose")["config"]["model"].get("body_model")
+def checkpoint_body_model(path: Path, task: str, body_model=None):
+    """The body model a ``task`` checkpoint's meshes are made with: ``body_model`` (the dataset's,
+    checked with :func:`require_body_model`), or when None the checkpoint's own, which needs no
+    user file only for Anny (an SMPL-X checkpoint needs the dataset's, from your licensed file)."""
+    theirs = load_checkpoint(path, task)["config"]["model"].get("body_model")
     if body_model is None:
         require_body_model(path, theirs, "anny", "without a dataset blade builds only")
-        body_model = make_body_model(BodyConfig())
-    else:
-        require_body_model(path, theirs, body_model.name)
-    task = PoseTask(body_model)
+        return make_body_model(BodyConfig())
+    require_body_model(path, theirs, body_model.name)
+    return body_model
+
+
+def load_pose_model(path: str | Path, device: torch.device, body_model=None) -> PoseModel:
+    """The pose checkpoint ``path`` on ``device``; ``body_model`` as :func:`checkpoint_body_model`."""
+    path = Path(path)
+    task = PoseTask(checkpoint_body_model(path, "pose", body_model))
     network, cfg = load_trained_model(path, task)
     return PoseModel(network.eval().to(device), cfg, task, device)

@@ -11,13 +11,12 @@ import numpy as np
 import torch
 from torch import nn
 
-from bedlamcc.bodies import BodyConfig, make_body_model
 from bedlamcc.skeleton import JOINT_NAMES
-from blade.pose.config import require_body_model
+from blade.pose.inference import checkpoint_body_model
 from blade.pose.lift.config import LiftTrainConfig
 from blade.pose.lift.joints2d import lifter_input
 from blade.pose.lift.task import LiftTask
-from blade.training.checkpoint import load_checkpoint, load_trained_model
+from blade.training.checkpoint import load_trained_model
 
 
 @dataclass
@@ -48,13 +47,6 @@ class LifterModel:
 
 def load_lifter_model(path: str | Path, body_model=None) -> LifterModel:
     """The lifter checkpoint ``path`` (its own Anny body model when ``body_model`` is None)."""
-    path = Path(path)
-    theirs = load_checkpoint(path, "lifter")["config"]["model"].get("body_model")
-    if body_model is None:
-        require_body_model(path, theirs, "anny", "without a dataset blade builds only")
-        body_model = make_body_model(BodyConfig())
-    else:
-        require_body_model(path, theirs, body_model.name)
-    task = LiftTask(body_model)
+    task = LiftTask(checkpoint_body_model(Path(path), "lifter", body_model))
     network, cfg = load_trained_model(path, task)
     return LifterModel(network.eval(), cfg, task)

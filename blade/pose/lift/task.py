@@ -23,7 +23,7 @@ from bedlamcc.config.dataset import config_diff
 from bedlamcc.errors import CheckpointError
 from bedlamcc.skeleton import JOINT_NAMES
 from blade.data.sources import SampleSource
-from blade.pose.body_layer import BodyLayer, vertex_subset
+from blade.pose.body_layer import BodyLayer, mesh_prediction, vertex_subset
 from blade.pose.data import make_tz_input
 from blade.pose.lift.config import (
     LiftLossConfig,
@@ -125,10 +125,7 @@ class LiftTask:
     def forward(self, model: nn.Module, batch: dict, device: torch.device) -> dict[str, torch.Tensor]:
         """Predicted ``shape``, ``rotations``, ``joints`` and ``vertices`` (float32) of a batch."""
         out = model(batch["joints_2d"].to(device), batch["visibility"].to(device), batch["tz_input"].to(device))
-        with torch.autocast(device.type, enabled=False):
-            vertices, joints = self.body_layer(device)(out.shape.float(), out.rotations.float())
-        return {"shape": out.shape.float(), "rotations": out.rotations.float(), "joints": joints,
-                "vertices": vertices}
+        return mesh_prediction(self.body_layer(device), out.shape, out.rotations)
 
     def step(self, model: nn.Module, batch: dict, device: torch.device) -> tuple[torch.Tensor, dict]:
         prediction = self.forward(model, batch, device)
