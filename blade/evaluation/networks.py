@@ -19,6 +19,7 @@ import numpy as np
 from bedlamcc.errors import ConfigError
 from blade.metrics import mask_iou_percent
 from blade.pose.inference import load_pose_model
+from blade.pose.lift.data import per_sample
 from blade.pose.lift.inference import load_lifter_model
 from blade.training.checkpoint import load_checkpoint
 from blade.training.devices import pick_device
@@ -102,7 +103,7 @@ class Networks:
             return lambda sample, tz: model.predict(sample["rgb"], tz)
         lifter = load_lifter_model(path, body_model)
         if self._joints_from is None:
-            self._joints_from = _per_sample(joint_source(self._joints_spec))
+            self._joints_from = per_sample(joint_source(self._joints_spec))
         return lambda sample, tz: lifter.predict(*self._joints_from(sample), tz)
 
     def _timed(self, run):
@@ -110,20 +111,6 @@ class Networks:
         result = run()
         self.seconds += time.perf_counter() - start
         return result
-
-
-def _per_sample(joints_from):
-    """``joints_from`` remembered for the last few sample keys (a chunk's rows share them)."""
-    memo: dict = {}
-
-    def lookup(sample: dict):
-        key = sample["key"]
-        if key not in memo:
-            if len(memo) > 64:
-                memo.clear()
-            memo[key] = joints_from(sample)
-        return memo[key]
-    return lookup
 
 
 def _existing(text: str, option: str) -> Path:

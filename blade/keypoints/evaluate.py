@@ -6,7 +6,7 @@ Per source and band of true Tz: ``found_person`` (% of samples with at least
 (median pixel error of the joints given and true), ``error_box`` (the same over the person
 box's longer side, %), ``PCK@5`` / ``PCK@10`` (% of true joints given within 5 / 10 % of the
 box side; a joint not given counts as a miss). Only joints every source can give
-(:data:`blade.pose.lift.joints2d.SOURCE_JOINTS`) are scored.
+(:data:`blade.keypoints.joints.SOURCE_JOINTS`) are scored.
 """
 from __future__ import annotations
 
@@ -19,13 +19,11 @@ from tqdm import tqdm
 from bedlamcc.skeleton import JOINT_NAMES
 from blade.data.crops import person_box
 from blade.data.sources import SampleSource
+from blade.keypoints.joints import SOURCE_JOINTS
 from blade.metrics import band_masks
 
 MIN_JOINTS_FOR_PERSON = 6
-SCORED = ("pelvis", "left_hip", "right_hip", "left_knee", "right_knee", "left_ankle", "right_ankle", "left_foot",
-          "right_foot", "neck", "head", "left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
-          "left_wrist", "right_wrist")
-SCORED_INDEX = np.array([JOINT_NAMES.index(n) for n in SCORED])
+SCORED_INDEX = np.array([JOINT_NAMES.index(n) for n in SOURCE_JOINTS])
 
 
 def samples_of(source: SampleSource, split: str, limit: int | None):

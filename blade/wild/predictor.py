@@ -122,7 +122,7 @@ class Predictor:
         start = time.perf_counter()
         work_mask, landmarks = self._work_mask(photo, mask)
         tz = self.tz_model.crop_tz(photo.work, work_mask)
-        (mesh, source), joints_2d = self._body(photo, work_mask, landmarks, tz)
+        mesh, source, joints_2d = self._body(photo, work_mask, landmarks, tz)
         solution = solve_camera(mesh["vertices"], self.pose_model.body_model.faces, work_mask, tz)
         result = self._result(photo, work_mask, solution, mesh, time.perf_counter() - start)
         result.pose_source = source
@@ -132,19 +132,19 @@ class Predictor:
         return result
 
     def _body(self, photo: Photo, work_mask: np.ndarray, landmarks, tz: float):
-        """((mesh given Tz, where it came from), the 2D joints the lifter used in work-image px
-        or None): see the module docstring."""
+        """(mesh given Tz, where it came from, the 2D joints the lifter used in work-image px or
+        None): see the module docstring."""
         if self.lifter is not None:
             height, width = photo.work.shape[:2]
             uv, valid = landmarks_to_joints(landmarks, (width, height))
             if (valid & self.lifter.input_joints).sum() >= MIN_JOINTS:
-                return (self.lifter.predict(uv, valid, tz), "lifter on MediaPipe joints"), (uv, valid)
+                return self.lifter.predict(uv, valid, tz), "lifter on MediaPipe joints", (uv, valid)
             if self.keypoints is not None:
                 uv, valid, _ = self.keypoints.image_joints(photo.work, work_mask)
                 if (valid & self.lifter.input_joints).sum() >= MIN_JOINTS:
-                    return (self.lifter.predict(uv, valid, tz), "lifter on heatmap-network joints"), (uv, valid)
-            return (self.pose_model.predict(photo.work, tz), "image network (no 2D source found the joints)"), None
-        return (self.pose_model.predict(photo.work, tz), "image network"), None
+                    return self.lifter.predict(uv, valid, tz), "lifter on heatmap-network joints", (uv, valid)
+            return self.pose_model.predict(photo.work, tz), "image network (no 2D source found the joints)", None
+        return self.pose_model.predict(photo.work, tz), "image network", None
 
     def _work_mask(self, photo: Photo, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
         """The person mask on the work image and MediaPipe's landmarks (None when MediaPipe did

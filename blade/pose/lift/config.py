@@ -36,7 +36,7 @@ from blade.tz.source import parse_tz_source
 class LiftModelConfig(Strict):
     """Width and depth of the trunk (residual MLP blocks), dropout, the Tz MLPs' hidden width;
     ``input_joints`` the joints the lifter is given (default: the 17 that every 2D source has,
-    :data:`blade.pose.lift.joints2d.SOURCE_JOINTS`; the others count as invalid whatever the
+    :data:`blade.keypoints.joints.SOURCE_JOINTS`; the others count as invalid whatever the
     source says); ``body_model`` / ``shape_dim`` are filled in from the dataset config."""
 
     width: int = Field(512, gt=0)

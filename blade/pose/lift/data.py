@@ -31,6 +31,18 @@ JointsFrom = Callable[[dict], "tuple[np.ndarray, np.ndarray]"]
 """``joints_from(sample) -> (uv (22, 2) px, valid (22,) bool)``: a 2D source on a decoded sample."""
 
 
+def per_sample(joints_from: JointsFrom) -> JointsFrom:
+    """``joints_from`` computed once per sample key (every row of an evaluation sees the same
+    2D joints, and a detector runs once per image)."""
+    memo: dict[str, tuple] = {}
+
+    def lookup(sample: dict):
+        if sample["key"] not in memo:
+            memo[sample["key"]] = joints_from(sample)
+        return memo[sample["key"]]
+    return lookup
+
+
 def numpy_rng(gen: torch.Generator) -> np.random.Generator:
     """A numpy generator drawn from a torch one (the stream's per-example generator)."""
     return np.random.default_rng(int(torch.randint(0, 2**62, (), generator=gen)))

@@ -30,7 +30,7 @@ from blade.data.stream import make_loader
 from blade.pose.evaluate import METRICS, band_table, pose_errors
 from blade.pose.figures import mesh_overlay_figure, pick_tiles
 from blade.pose.lift.config import LiftLossConfig
-from blade.pose.lift.data import JointsFrom
+from blade.pose.lift.data import JointsFrom, per_sample
 from blade.pose.lift.task import LIFTER, LiftTask
 from blade.pose.train import dataset_body_model
 from blade.report import ReportWriter, default_report_dir, markdown_table
@@ -88,19 +88,6 @@ def row_errors(model, task: LiftTask, source: SampleSource, split: str, cfg, lim
         raise DatasetError(f"no {split!r} samples to evaluate")
     n = len(keys) if limit is None else min(limit, len(keys))
     return keys[:n], np.concatenate(tz)[:n], {m: np.concatenate(v)[:n] for m, v in errors.items()}
-
-
-def cached(joints_from: JointsFrom | None) -> JointsFrom | None:
-    """``joints_from`` computed once per sample key (every row sees the same 2D joints)."""
-    if joints_from is None:
-        return None
-    memo: dict[str, tuple] = {}
-
-    def lookup(sample: dict):
-        if sample["key"] not in memo:
-            memo[sample["key"]] = joints_from(sample)
-        return memo[sample["key"]]
-    return lookup
 
 
 @torch.no_grad()
@@ -166,7 +153,7 @@ def eval_lifter(base: str | Path, data_dir: str | Path | None, split: str = "tes
     body_model = body_model or dataset_body_model(data_dir)
     source = source or ShardSource(data_dir)
     task = LiftTask(body_model, LiftLossConfig(vertex_subset=None))
-    joints_from = cached(joints_from)
+    joints_from = None if joints_from is None else per_sample(joints_from)
     runs = [("base (no Tz)", base_model, base_cfg, "gt", False)]
     if control is not None:
         control_model, control_cfg = load_trained_model(control, LIFTER)
@@ -174,16 +161,16 @@ def eval_lifter(base: str | Path, data_dir: str | Path | None, split: str = "tes
             runs.append(("control, Tz: F^Tz", control_model, control_cfg, str(tz_model), False))
         runs += [("control, Tz: GT", control_model, control_cfg, "gt", False),
                  ("control, Tz: GT shuffled", control_model, control_cfg, "gt", True)]
-    rows, per_sample = {}, {}
+    rows, sample_errors = {}, {}
     for name, model, cfg, tz, shuffle in runs:
         keys, tz_gt, errors = row_errors(model, task, source, split, cfg, limit, tz_source=tz,
                                          joints_from=joints_from, shuffle=shuffle, desc=name)
-        rows[name], per_sample[name] = band_table(errors, tz_gt), errors
+        rows[name], sample_errors[name] = band_table(errors, tz_gt), errors
     train_source = train_source or (ShardSource(train_data) if train_data else source)
     constant = mean_body(task, train_source, base_cfg)
     _, _, errors = row_errors(None, task, source, split, base_cfg, limit, tz_source="gt", joints_from=None,
                               shuffle=False, constant=constant, desc=MEAN_BODY)
-    rows[MEAN_BODY], per_sample[MEAN_BODY] = band_table(errors, tz_gt), errors
+    rows[MEAN_BODY], sample_errors[MEAN_BODY] = band_table(errors, tz_gt), errors
     report = {"base": str(base), "control": None if control is None else str(control),
               "tz_model": None if tz_model is None else str(tz_model), "joints": joints, "split": split,
               "num_samples": len(keys), "rows": rows}
@@ -191,11 +178,11 @@ def eval_lifter(base: str | Path, data_dir: str | Path | None, split: str = "tes
     writer = ReportWriter(out)
     writer.json("lifter_eval.json", report)
     writer.markdown("lifter_eval.md", markdown(report))
-    writer.csv("lifter_predictions.csv", ["key", "tz_gt", *(f"{r}: {m}" for r in per_sample for m in METRICS)],
-               zip(keys, tz_gt, *(per_sample[r][m] for r in per_sample for m in METRICS)))
+    writer.csv("lifter_predictions.csv", ["key", "tz_gt", *(f"{r}: {m}" for r in sample_errors for m in METRICS)],
+               zip(keys, tz_gt, *(sample_errors[r][m] for r in sample_errors for m in METRICS)))
     shown = "control, Tz: GT" if control is not None else "base (no Tz)"  # the figure's row
     _, model, cfg, tz, _ = next(run for run in runs if run[0] == shown)
-    tiles = overlay_tiles(model, task, source, split, cfg, keys, per_sample[shown], tz_source=tz,
+    tiles = overlay_tiles(model, task, source, split, cfg, keys, sample_errors[shown], tz_source=tz,
                           joints_from=joints_from)
     writer.figure("lifter_overlays.png", mesh_overlay_figure(tiles, body_model.faces))
     report["out_dir"] = str(out)

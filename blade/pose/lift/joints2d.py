@@ -16,12 +16,10 @@ from pydantic import Field
 
 from bedlamcc.config.base import Strict
 from bedlamcc.skeleton import JOINT_NAMES
+from blade.keypoints.joints import SOURCE_JOINTS  # noqa: F401  (re-exported)
 
 MIN_BOX_PX = 1.0
 """Smallest box side (px): one valid joint, or all on one point, still normalises."""
-
-SOURCE_JOINTS: tuple[str, ...] = tuple(name for name in JOINT_NAMES if not name.startswith(("spine", "left_collar", "right_collar")))
-"""The 17 joints every 2D source gives (MediaPipe has no landmark for spine1-3 and the collars)."""
 
 LIMBS: tuple[tuple[str, ...], ...] = tuple(
     tuple(f"{side}_{joint}" for joint in chain) for side in ("left", "right")

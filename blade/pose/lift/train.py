@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from bedlamcc.bodies import make_body_model
 from bedlamcc.config.dataset import load_config
 from bedlamcc.folders import ensure_folder
@@ -29,8 +31,6 @@ def train_lifter(config: str | Path | LiftTrainConfig | dict, out_dir: str | Pat
     run_dir = ensure_folder(out_dir, "--out")
     index = vertex_subset(len(body_model.vertex_part), cfg.loss.vertex_subset)
     if index is None:
-        import numpy as np
-
         index = np.arange(len(body_model.vertex_part))
     task.pool = build_pool(dataset, body_model, cfg.data.pool_size, cfg.data.pool_seed, index,
                            cache=run_dir / POOL_FILE)
