@@ -53,5 +53,10 @@ class DatasetError(BedlamError, ValueError):
     """A dataset folder that cannot serve the request (no such split, no samples, no manifest)."""
 
 
+class OutputError(BedlamError, OSError):
+    """An output that cannot be written (names the folder, the reason: no space, read-only, and
+    what was kept)."""
+
+
 class RenderError(BedlamError, RuntimeError):
     """A render setting this machine cannot honour (e.g. ``render.device: gpu`` without a GPU)."""

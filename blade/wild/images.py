@@ -6,6 +6,7 @@ maps original pixel ``x`` to ``s (x + 0.5) - 0.5``; a focal length in pixels sca
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +18,11 @@ from bedlamcc.errors import BedlamError
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".webp")
 WORK_SIDE = 512
 """Longest side (px) of the image the mask, the networks and the solver work on."""
+MAX_PIXELS = 120_000_000
+"""Largest photo read (120 megapixels, about 1.4 GB decoded): a larger one is refused from its
+header before decoding, as a decompression bomb or a scan that needs downscaling first."""
+TOO_LARGE = (f"over the {MAX_PIXELS // 1_000_000} megapixels read (a decompression bomb, or a scan "
+             f"to downscale first)")
 
 
 class ImageInputError(BedlamError, ValueError):
@@ -39,13 +45,36 @@ class Photo:
 
 
 def read_photo(path: Path, work_side: int = WORK_SIDE) -> Photo:
-    """Read ``path`` (JPEG/PNG/WebP; ImageInputError when it is none) as RGB."""
+    """Read ``path`` (JPEG/PNG/WebP) as RGB; ImageInputError when it is none, is empty, is cut
+    short, or has more than ``MAX_PIXELS`` pixels (checked from the header, before decoding)."""
+    return photo_from_array(read_rgb(Path(path), "image"), Path(path), work_side)
+
+
+def read_rgb(path: Path, what: str, mode: str = "RGB") -> np.ndarray:
+    """The decoded pixels of image file ``path`` in PIL ``mode``, EXIF orientation applied;
+    ImageInputError naming the file and ``what`` it should have been."""
+    if path.is_file() and path.stat().st_size == 0:
+        raise ImageInputError(f"{path}: empty file (0 bytes), not a readable {what}")
     try:
-        with Image.open(path) as image:
-            original = np.asarray(ImageOps.exif_transpose(image).convert("RGB"))
-    except (UnidentifiedImageError, OSError, SyntaxError) as error:
-        raise ImageInputError(f"{path}: not a readable image ({error.__class__.__name__})") from None
-    return photo_from_array(original, Path(path), work_side)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # MAX_PIXELS decides
+            with Image.open(path) as image:
+                check_pixel_count(path, image.size)
+                return np.asarray(ImageOps.exif_transpose(image).convert(mode))
+    except ImageInputError:
+        raise
+    except Image.DecompressionBombError:  # over PIL's own limit, found before our check
+        raise ImageInputError(f"{path}: {TOO_LARGE}") from None
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as error:
+        detail = " (cut short)" if "truncated" in str(error) else f" ({error.__class__.__name__})"
+        raise ImageInputError(f"{path}: not a readable {what}{detail}") from None
+
+
+def check_pixel_count(path: Path, size: tuple[int, int]) -> None:
+    """ImageInputError when a ``(width, height)`` image is over ``MAX_PIXELS``."""
+    width, height = size
+    if width * height > MAX_PIXELS:
+        raise ImageInputError(f"{path}: {width}x{height} px, {TOO_LARGE}")
 
 
 def photo_from_array(original: np.ndarray, path: Path, work_side: int = WORK_SIDE) -> Photo:
@@ -79,11 +108,7 @@ def expand_inputs(paths: list[str | Path]) -> list[Path]:
 
 def read_mask(path: Path, shape: tuple[int, int]) -> np.ndarray:
     """A user's person mask (any non-zero pixel is the person), same size as its photo."""
-    try:
-        with Image.open(path) as image:
-            mask = np.asarray(ImageOps.exif_transpose(image).convert("L")) > 0
-    except (UnidentifiedImageError, OSError, SyntaxError) as error:
-        raise ImageInputError(f"{path}: not a readable mask image ({error.__class__.__name__})") from None
+    mask = read_rgb(Path(path), "mask image", mode="L") > 0
     if mask.shape != shape:
         raise ImageInputError(f"{path}: mask is {mask.shape[1]}x{mask.shape[0]} px but its photo is "
                               f"{shape[1]}x{shape[0]} px")
