@@ -4,7 +4,8 @@ what is allowed and a "did you mean".
 
 What a config file may hold (``validate_model``): numbers are numbers (the string "0.8" is
 refused; a YAML integer is a valid float), never NaN or infinite (anywhere, tuples and lists
-included), booleans are ``true``/``false`` only, and a mapping never repeats a key.
+included), booleans are ``true``/``false`` only, and a mapping never repeats a key. The limits
+of the dataset config's numbers, with their reasons, are in ``bedlamcc.config.bounds``.
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from typing import Annotated, Any
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
 
+from bedlamcc.config.bounds import limit_at, ordered_range  # noqa: F401  (ordered_range re-exported)
 from bedlamcc.config.yaml_io import YAML_ERRORS, describe_yaml_error, load_yaml_text
 from bedlamcc.errors import ConfigError  # noqa: F401  (re-exported: configs raise it)
 
@@ -24,12 +26,6 @@ class Strict(BaseModel):
     NaN and infinities are refused in every float (nested in tuples and lists too)."""
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
-
-
-def ordered_range(value: tuple[float, float]) -> tuple[float, float]:
-    if value[0] > value[1]:
-        raise ValueError(f"range must be [low, high] with low <= high, got {list(value)}")
-    return value
 
 
 NonNegativeRange = Annotated[
@@ -151,8 +147,13 @@ def _jsonable(value: Any, budget: list[int], path: tuple[int, ...]) -> Any:
     return [_jsonable(item, budget, inner) for item in value]
 
 
+BOUND_ERRORS = {"greater_than", "greater_than_equal", "less_than", "less_than_equal"}
+"""pydantic's error types of a number outside its bounds (the message adds the Limit)."""
+
+
 def describe_error(model: type[BaseModel], item: dict[str, Any]) -> str:
-    """One line for one pydantic error: key, value, what is allowed, did-you-mean."""
+    """One line for one pydantic error: key, value, what is allowed, did-you-mean; for a number
+    out of bounds also its ``Limit`` (range, unit, reason: ``bedlamcc.config.bounds``)."""
     key = ".".join(str(p) for p in item["loc"])
     if item["type"] == "extra_forbidden":
         allowed = _fields_at(model, item["loc"][:-1])
@@ -160,6 +161,11 @@ def describe_error(model: type[BaseModel], item: dict[str, Any]) -> str:
         hint = f" (did you mean {'.'.join([*map(str, item['loc'][:-1]), close[0]])!r}?)" if close else ""
         return f"{key}: unknown key{hint}; allowed here: {allowed}"
     message = item["msg"].removeprefix("Value error, ")
+    if item["type"] in BOUND_ERRORS and (limit := limit_at(model, item["loc"])):
+        return f"{key}: {message} (got {item.get('input')!r}); {limit.describe()}"
+    if isinstance(item.get("input"), dict) and _fields_at(model, item["loc"]):
+        # a section's own check (a relation between its keys): the message names them
+        return f"{key}: {message}" if key else message
     return f"{key}: {message} (got {item.get('input')!r})"
 
 

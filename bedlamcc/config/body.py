@@ -1,14 +1,17 @@
 """The ``body:`` section of the dataset YAML: which body model, its shape distribution and
-the pose source. Every numeric field is range-checked; units are in the descriptions."""
+the pose source. Every numeric field is range-checked (``bedlamcc.config.bounds``: the range,
+unit and reason); units are in the descriptions."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 
+from bedlamcc.config import bounds as B
 from bedlamcc.config.base import Strict, UnitRange  # noqa: F401  (UnitRange re-exported)
+from bedlamcc.config.bounds import bounded, bounded_range
 
 
 class _Section(Strict):
@@ -20,18 +23,19 @@ class AnnyConfig(_Section):
     uniformly in its range. Age: Anny's calibration maps 0.67 -> 16 years, 0.77 -> 18,
     0.83 -> 64, 1.0 -> 110 (piecewise linear), so the default range is adults of 18-78."""
 
-    female_probability: float = Field(0.5, ge=0.0, le=1.0,
-                                      description="probability that a body is female")
-    gender_spread: float = Field(0.15, ge=0.0, le=0.5, description=(
+    female_probability: bounded(B.PROBABILITY) = Field(0.5, description="probability that a "
+                                                       "body is female")
+    gender_spread: bounded(B.GENDER_SPREAD) = Field(0.15, description=(
         "Anny gender value: U(0, spread) for males, U(1 - spread, 1) for females "
         "(0 = male, 1 = female, in between = blends)"))
-    age: UnitRange = Field((0.77, 0.88), description="Anny age parameter (see above)")
-    muscle: UnitRange = Field((0.1, 0.9), description="0 = least, 1 = most muscular")
-    weight: UnitRange = Field((0.1, 0.9), description="0 = thinnest, 1 = heaviest")
-    height: UnitRange = Field((0.22, 0.55), description=(
+    age: bounded_range(B.PHENOTYPE) = Field((0.77, 0.88), description="Anny age parameter (see above)")
+    muscle: bounded_range(B.PHENOTYPE) = Field((0.1, 0.9), description="0 = least, 1 = most muscular")
+    weight: bounded_range(B.PHENOTYPE) = Field((0.1, 0.9), description="0 = thinnest, 1 = heaviest")
+    height: bounded_range(B.PHENOTYPE) = Field((0.22, 0.55), description=(
         "0 = shortest, 1 = tallest; about 1.1 m per unit, the default giving adult men of "
         "1.58-1.96 m and women of 1.46-1.83 m"))
-    proportions: UnitRange = Field((0.2, 0.8), description="0 = ideal, 1 = uncommon proportions")
+    proportions: bounded_range(B.PHENOTYPE) = Field((0.2, 0.8), description="0 = ideal, 1 = "
+                                                    "uncommon proportions")
 
 
 class SmplxConfig(_Section):
@@ -41,10 +45,10 @@ class SmplxConfig(_Section):
         "SMPL-X .npz file, or a folder holding SMPLX_{NEUTRAL,MALE,FEMALE}.npz"))
     gender: Literal["neutral", "male", "female"] = Field("neutral", description="which "
                                                          "SMPL-X model file")
-    num_betas: int = Field(10, ge=1, le=300, description=(
+    num_betas: bounded(B.NUM_BETAS, int) = Field(10, description=(
         "shape coefficients used (capped by the file's shape space)"))
-    beta_std: float = Field(1.0, ge=0.0, le=5.0, description="std of each beta, N(0, std)")
-    beta_clip: float = Field(3.0, ge=0.0, le=10.0, description="|beta| is clipped to this")
+    beta_std: bounded(B.BETA_STD) = Field(1.0, description="std of each beta, N(0, std)")
+    beta_clip: bounded(B.BETA_CLIP) = Field(3.0, description="|beta| is clipped to this")
 
 
 NINE_ARCHETYPES: tuple[str, ...] = ("standing", "walking", "sitting", "sitting_floor", "crouching",
@@ -97,33 +101,33 @@ class PoseConfig(_Section):
 
     source: Literal["procedural", "motion"] = Field("procedural", description="procedural "
                                                     "archetypes or motion files")
-    archetypes: dict[str, Annotated[float, Field(ge=0.0)]] = Field(
+    archetypes: dict[str, bounded(B.WEIGHT)] = Field(
         default_factory=_default_archetypes, description=(
             "relative weight of each archetype (missing ones: 0): " + ", ".join(ARCHETYPE_NAMES)))
-    mix: dict[str, Annotated[float, Field(ge=0.0)]] = Field(default_factory=_default_mix, description=(
+    mix: dict[str, bounded(B.WEIGHT)] = Field(default_factory=_default_mix, description=(
         "relative weight of each way of making a pose (missing ones: 0): " + ", ".join(POSE_KINDS)))
-    continuous_spread: float = Field(0.35, ge=0.0, le=1.0, description=(
+    continuous_spread: bounded(B.SPREAD) = Field(0.35, description=(
         "continuous poses: std of each trunk, head and arm axis-angle component around the "
         "middle of its limits, as a fraction of the limit range, times the joint's "
         "poses.CONTINUOUS_SCALE (truncated at the limits)"))
-    continuous_leg_spread: float = Field(0.18, ge=0.0, le=1.0, description=(
+    continuous_leg_spread: bounded(B.SPREAD) = Field(0.18, description=(
         "continuous poses: std of each leg axis-angle component around a blend of two "
         "archetypes' legs, as a fraction of the limit range (truncated at the limits)"))
     balance: bool = Field(True, description=(
         "reject poses of standing archetypes whose lowest points are not the feet or whose "
         "centre of mass is not over them (bedlamcc.bodies.poses.stands_balanced)"))
-    noise_deg: float = Field(12.0, ge=0.0, le=45.0, description=(
+    noise_deg: bounded(B.POSE_NOISE) = Field(12.0, description=(
         "std of the Gaussian noise added to each axis-angle component, degrees "
         "(scaled per joint, see poses.NOISE_SCALE)"))
-    mirror_probability: float = Field(0.5, ge=0.0, le=1.0, description=(
+    mirror_probability: bounded(B.PROBABILITY) = Field(0.5, description=(
         "probability of swapping left and right in a procedural pose"))
-    max_tries: int = Field(20, ge=1, le=1000, description=(
+    max_tries: bounded(B.MAX_TRIES, int) = Field(20, description=(
         "draws tried before falling back to the noise-free archetype (for composed, blended and "
         "continuous poses: the one carrying the body) when every draw self-intersects (or, "
         "with balance, is not balanced)"))
     motion_files: list[Path] = Field(default_factory=list, description=(
         "SMPL-X motion npz files (source: motion)"))
-    motion_fps: float | None = Field(30.0, gt=0.0, le=1000.0, description=(
+    motion_fps: bounded(B.FPS, float | None) = Field(30.0, description=(
         "target rate of the motion frames drawn, frames per second: a file captured at R fps "
         "keeps every round(R / motion_fps)-th frame (at least every frame); null keeps every "
         "frame, as do files without a frame rate (BEDLAM labels). Mocap at 120 fps has "

@@ -2,7 +2,8 @@
 
 Every sampling constant of the paper is a key here (see ``configs/*.yaml``). Units are in the
 key names or descriptions: metres for distances, degrees for angles, millimetres for the sensor
-and focal length, pixels for the resolution.
+and focal length, pixels for the resolution. Every number has a physical range with its reason
+(``bedlamcc.config.bounds``); relations between keys are checked by the sections.
 
 ``load_config(path, overrides)`` is the one entry point; errors come back as ``ConfigError``
 with one line per problem naming the key, the value, what is allowed, and a "did you mean"
@@ -17,6 +18,7 @@ from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
+from bedlamcc.config import bounds as B
 from bedlamcc.config.base import (  # noqa: F401  (re-exported for users of bedlamcc.config.dataset)
     ConfigError,
     NonNegativeRange,
@@ -29,11 +31,12 @@ from bedlamcc.config.base import (  # noqa: F401  (re-exported for users of bedl
     validate_model,
 )
 from bedlamcc.config.body import BodyConfig
+from bedlamcc.config.bounds import bounded, bounded_range
 from bedlamcc.config.presets import CONFIG_DIR  # noqa: E402,F401  (re-exported)
 from bedlamcc.skeleton import SPINE_CHAIN
 
 SPINE_BONES = SPINE_CHAIN  # the bones a camera may aim at
-MAX_SAMPLES = 10**9  # samples per dataset (keys have 9 digits)
+MAX_SAMPLES = B.NUM_SAMPLES.high  # samples per dataset (keys have 9 digits)
 MAX_SHARDS = 10**6  # shards per dataset (the shard plan is held in memory)
 
 
@@ -47,17 +50,17 @@ class DistanceConfig(Strict):
 
     kind: Literal["inverse_mixture", "uniform"] = Field(
         "inverse_mixture", description="inverse_mixture (paper: 1/d uniform per band) or uniform")
-    near_fraction: float = Field(0.8, ge=0.0, le=1.0, description="probability of the near band")
-    near: tuple[float, float] = Field((0.3, 1.2), description="near band, metres")
-    far: tuple[float, float] = Field((1.2, 10.0), description="far band, metres")
-    uniform: tuple[float, float] = Field((6.0, 10.0), description="metres, kind=uniform only")
+    near_fraction: bounded(B.PROBABILITY) = Field(0.8, description="probability of the near band")
+    near: bounded_range(B.DISTANCE) = Field((0.3, 1.2), description="near band, metres")
+    far: bounded_range(B.DISTANCE) = Field((1.2, 10.0), description="far band, metres")
+    uniform: bounded_range(B.DISTANCE) = Field((6.0, 10.0), description="metres, kind=uniform only")
 
-    @field_validator("near", "far", "uniform")
-    @classmethod
-    def _positive_range(cls, value: tuple[float, float]) -> tuple[float, float]:
-        if value[0] <= 0.05:
-            raise ValueError(f"distances must be > 0.05 m, got {list(value)}")
-        return ordered_range(value)
+    def nearest(self) -> float:
+        """The nearest distance this distribution draws, metres (bands of probability 0 left out)."""
+        if self.kind == "uniform":
+            return self.uniform[0]
+        bands = [self.near] * (self.near_fraction > 0) + [self.far] * (self.near_fraction < 1)
+        return min(band[0] for band in bands)
 
 
 class AimNoiseConfig(Strict):
@@ -69,7 +72,7 @@ class AimNoiseConfig(Strict):
 
     kind: Literal["gaussian", "uniform", "none"] = Field(
         "gaussian", description="gaussian: N(0, scale); uniform: U(-scale, scale); none")
-    scale: float = Field(0.05, ge=0.0, le=5.0, description="noise scale per axis, m "
+    scale: bounded(B.AIM_NOISE) = Field(0.05, description="noise scale per axis, m "
                          "(m·m with per_distance)")
     per_distance: bool = Field(False, description="divide the scale by the distance d "
                                "(released script: 5/d)")
@@ -82,7 +85,7 @@ class TargetConfig(Strict):
                              description="look-at bones, from " + ", ".join(SPINE_BONES))
     selection: Literal["random", "cycle"] = Field("random", description="random: uniform over "
                                                   "bones; cycle: bones[index % len(bones)]")
-    offset_z: float = Field(0.0, ge=-2.0, le=2.0, description="added to the target height, m")
+    offset_z: bounded(B.AIM_OFFSET) = Field(0.0, description="added to the target height, m")
     noise: AimNoiseConfig = Field(default_factory=AimNoiseConfig)
 
     @field_validator("bones")
@@ -97,64 +100,50 @@ class TargetConfig(Strict):
 class FocalConfig(Strict):
     """Dolly zoom: f_d = mm_per_m × distance, then f = U(jitter) × f_d (millimetres)."""
 
-    mm_per_m: float = Field(15.0, gt=0.0, le=200.0, description="dolly zoom f_d = mm_per_m × "
+    mm_per_m: bounded(B.MM_PER_M) = Field(15.0, description="dolly zoom f_d = mm_per_m × "
                             "d, mm of focal length per m of distance")
-    jitter: tuple[float, float] = Field((0.7, 1.3), description="f = U(low, high) × f_d, "
-                                        "factors (1 = none)")
-
-    @field_validator("jitter")
-    @classmethod
-    def _jitter(cls, value: tuple[float, float]) -> tuple[float, float]:
-        if value[0] <= 0:
-            raise ValueError(f"jitter factors must be > 0, got {list(value)}")
-        return ordered_range(value)
+    jitter: bounded_range(B.JITTER) = Field((0.7, 1.3), description="f = U(low, high) × f_d, "
+                                            "factors (1 = none)")
 
 
 class CameraConfig(Strict):
     """Camera on a sphere around the pelvis; angles in degrees, polar measured from +Z (up)."""
 
-    sensor_mm: float = Field(36.0, gt=0.0, le=100.0, description="square sensor side, mm")
+    sensor_mm: bounded(B.SENSOR) = Field(36.0, description="square sensor side, mm")
     distance: DistanceConfig = Field(default_factory=DistanceConfig)
-    azimuth_deg: tuple[float, float] = Field((0.0, 360.0), description="camera azimuth about "
-                                             "+Z, uniform in [low, high], degrees")
-    polar_deg: tuple[float, float] = Field((18.0, 126.0), description="camera polar angle from "
-                                           "+Z (up), uniform in [low, high], degrees")
-    min_height: float = Field(0.05, ge=0.0, description="lowest camera height above ground, m")
-    min_clearance: float = Field(0.05, ge=0.0, description="closest camera to the skin, m")
-    min_pelvis_depth: float = Field(0.1, gt=0.0, description="least pelvis depth Tz, m (the aim "
-                                    "moves down the spine until it holds)")
+    azimuth_deg: bounded_range(B.TURN) = Field((0.0, 360.0), description="camera azimuth about "
+                                               "+Z, uniform in [low, high], degrees")
+    polar_deg: bounded_range(B.POLAR) = Field((18.0, 126.0), description="camera polar angle "
+                                              "from +Z (up), uniform in [low, high], degrees")
+    min_height: bounded(B.MIN_HEIGHT) = Field(0.05, description="lowest camera height above ground, m")
+    min_clearance: bounded(B.MIN_CLEARANCE) = Field(0.05, description="closest camera to the skin, m")
+    min_pelvis_depth: bounded(B.MIN_PELVIS_DEPTH) = Field(0.1, description=(
+        "least pelvis depth Tz, m (the aim moves down the spine until it holds)"))
     target: TargetConfig = Field(default_factory=TargetConfig)
     focal: FocalConfig = Field(default_factory=FocalConfig)
 
-    @field_validator("azimuth_deg")
-    @classmethod
-    def _azimuth(cls, value: tuple[float, float]) -> tuple[float, float]:
-        return ordered_range(value)
-
-    @field_validator("polar_deg")
-    @classmethod
-    def _polar(cls, value: tuple[float, float]) -> tuple[float, float]:
-        if not (0.0 <= value[0] and value[1] <= 180.0):
-            raise ValueError(f"polar angles must lie in [0, 180] degrees, got {list(value)}")
-        return ordered_range(value)
+    @model_validator(mode="after")
+    def _clearance_within_reach(self) -> "CameraConfig":
+        nearest = self.distance.nearest()
+        bands = "uniform" if self.distance.kind == "uniform" else "near/far"
+        if self.min_clearance >= nearest:
+            raise ValueError(f"min_clearance ({self.min_clearance:g} m) must be below the nearest "
+                             f"camera distance drawn ({nearest:g} m, the low end of distance.{bands}): "
+                             "the skin is always nearer to the camera than the pelvis")
+        return self
 
 
 class SunConfig(Strict):
     """Sun lamp. yaw about +Z and pitch of the light's travel direction (negative = downward),
     degrees; strength in Blender's sun units (W/m²); colour channels drawn independently."""
 
-    yaw_deg: tuple[float, float] = Field((0.0, 360.0), description="sun direction about +Z, "
-                                         "uniform, degrees")
-    pitch_deg: tuple[float, float] = Field((-80.0, -20.0), description="sun elevation of its "
-                                           "travel direction, uniform, degrees (negative = down)")
-    strength: NonNegativeRange = Field((1.0, 5.0), description="sun irradiance, uniform, W/m²")
-    color: UnitRange = Field((0.8, 1.0), description="each RGB channel of the sun colour, "
-                             "linear, uniform in [low, high] within [0, 1]")
-
-    @field_validator("yaw_deg", "pitch_deg")
-    @classmethod
-    def _ranges(cls, value: tuple[float, float]) -> tuple[float, float]:
-        return ordered_range(value)
+    yaw_deg: bounded_range(B.TURN) = Field((0.0, 360.0), description="sun direction about +Z, "
+                                           "uniform, degrees")
+    pitch_deg: bounded_range(B.PITCH) = Field((-80.0, -20.0), description="sun elevation of its "
+                                              "travel direction, uniform, degrees (negative = down)")
+    strength: bounded_range(B.SUN) = Field((1.0, 5.0), description="sun irradiance, uniform, W/m²")
+    color: bounded_range(B.COLOUR) = Field((0.8, 1.0), description="each RGB channel of the sun "
+                                           "colour, linear, uniform in [low, high] within [0, 1]")
 
 
 class LightingConfig(Strict):
@@ -162,55 +151,53 @@ class LightingConfig(Strict):
 
     hdri_dir: Path | None = Field(None, description="folder of .hdr/.exr; None = the 8 CC0 "
                                   "studio-light HDRIs shipped inside the bpy wheel")
-    hdri_strength: NonNegativeRange = Field((0.6, 1.4), description="sky brightness "
-                                            "factor, uniform in [low, high]")
-    hdri_rotation_deg: tuple[float, float] = Field((0.0, 360.0), description="sky rotation "
-                                                   "about +Z, uniform, degrees")
+    hdri_strength: bounded_range(B.SKY) = Field((0.6, 1.4), description="sky brightness "
+                                                "factor, uniform in [low, high]")
+    hdri_rotation_deg: bounded_range(B.TURN) = Field((0.0, 360.0), description="sky rotation "
+                                                     "about +Z, uniform, degrees")
     sun: SunConfig = Field(default_factory=SunConfig)
-
-    @field_validator("hdri_rotation_deg")
-    @classmethod
-    def _ranges(cls, value: tuple[float, float]) -> tuple[float, float]:
-        return ordered_range(value)
 
 
 class AppearanceConfig(Strict):
     """Skin and clothing. Probabilities in [0, 1]; texture_dir holds users' body textures."""
 
-    clothing_probability: float = Field(0.9, ge=0.0, le=1.0, description="share of clothed bodies")
-    shorts_probability: float = Field(0.3, ge=0.0, le=1.0, description="share of clothed "
-                                      "bodies in shorts rather than trousers")
-    pattern_probability: float = Field(0.4, ge=0.0, le=1.0, description="share of garments with "
-                                       "a pattern (stripes, checker, noise) instead of plain")
+    clothing_probability: bounded(B.PROBABILITY) = Field(0.9, description="share of clothed bodies")
+    shorts_probability: bounded(B.PROBABILITY) = Field(0.3, description="share of clothed "
+                                                       "bodies in shorts rather than trousers")
+    pattern_probability: bounded(B.PROBABILITY) = Field(0.4, description="share of garments "
+                                                        "with a pattern (stripes, checker, noise) "
+                                                        "instead of plain")
     texture_dir: Path | None = Field(None, description="folder of skin albedo images in the body "
                                      "model's UV layout (Anny); each is tinted by the skin tone")
-    texture_probability: float = Field(1.0, ge=0.0, le=1.0,
-                                       description="share of bodies given a texture_dir image")
+    texture_probability: bounded(B.PROBABILITY) = Field(
+        1.0, description="share of bodies given a texture_dir image")
 
 
 class RenderConfig(Strict):
     """Cycles settings. resolution is [width, height] in pixels."""
 
-    resolution: tuple[int, int] = Field((256, 256), description="[width, height], pixels")
-    samples: int = Field(32, ge=1, le=4096, description="Cycles samples per pixel")
+    resolution: tuple[bounded(B.RESOLUTION, int), bounded(B.RESOLUTION, int)] = Field(
+        (256, 256), description="[width, height], pixels")
+    samples: bounded(B.SPP, int) = Field(32, description="Cycles samples per pixel")
     denoise: bool = Field(False, description="OpenImageDenoise on the RGB image")
     device: Literal["auto", "cpu", "gpu"] = Field("auto", description="auto: a GPU (OptiX, "
                                                   "CUDA, ...) where Cycles finds one, else CPU")
-    threads: int = Field(0, ge=0, le=256, description="Cycles threads per worker; 0 = all")
-    restart_every: int = Field(200, ge=1, description="samples per render process lifetime")
-    max_bounces: int = Field(4, ge=0, le=64, description="Cycles light bounces")
+    threads: bounded(B.THREADS, int) = Field(0, description="Cycles threads per worker; 0 = all")
+    restart_every: bounded(B.RESTART, int) = Field(200, description="samples per render process "
+                                                   "lifetime")
+    max_bounces: bounded(B.BOUNCES, int) = Field(4, description="Cycles light bounces")
     denoise_quality: Literal["high", "balanced", "fast"] = Field(
         "high", description="OpenImageDenoise quality (with denoise: true)")
     denoise_prefilter: Literal["none", "fast", "accurate"] = Field(
         "accurate", description="how OpenImageDenoise cleans its albedo/normal guide passes")
     denoise_passes: Literal["rgb", "albedo", "albedo_normal"] = Field(
         "albedo_normal", description="guide passes given to the denoiser besides the image")
-    adaptive_threshold: float = Field(0.0, ge=0.0, le=1.0, description="Cycles adaptive "
-                                      "sampling noise threshold; 0 = off (every pixel gets samples)")
-    adaptive_min_samples: int = Field(0, ge=0, le=4096, description="samples before adaptive "
-                                      "sampling may stop a pixel; 0 = Cycles' own choice")
-    world_map_resolution: int = Field(256, ge=16, le=8192, description="side of the HDRI's "
-                                      "importance map, pixels (Cycles fixes it at a process's first render)")
+    adaptive_threshold: bounded(B.NOISE_THRESHOLD) = Field(0.0, description=(
+        "Cycles adaptive sampling noise threshold; 0 = off (every pixel gets samples)"))
+    adaptive_min_samples: bounded(B.MIN_SPP, int) = Field(0, description=(
+        "samples before adaptive sampling may stop a pixel; 0 = Cycles' own choice"))
+    world_map_resolution: bounded(B.RESOLUTION, int) = Field(256, description=(
+        "side of the HDRI's importance map, pixels (Cycles fixes it at a process's first render)"))
     hdri_rotation: Literal["scene", "hdri"] = Field("scene", description=(
         "how a sample's HDRI rotation and strength reach Blender: scene = camera, body and sun "
         "turned about the vertical instead, the strength as film exposure (the world's nodes "
@@ -218,30 +205,24 @@ class RenderConfig(Strict):
         "renders its samples grouped by HDRI); hdri = the HDRI's mapping and strength (a new "
         "map every sample). Labels are the same either way"))
 
-    @field_validator("resolution")
-    @classmethod
-    def _resolution(cls, value: tuple[int, int]) -> tuple[int, int]:
-        if min(value) < 16 or max(value) > 8192:
-            raise ValueError(f"resolution must be [width, height] within 16..8192, got {list(value)}")
-        return value
-
 
 class SplitConfig(Strict):
     """Fractions of samples per split, drawn per sample from its seeded generator."""
 
-    train: float = Field(0.8, ge=0.0, le=1.0, description="fraction of samples in train")
-    val: float = Field(0.1, ge=0.0, le=1.0, description="fraction of samples in val")
-    test: float = Field(0.1, ge=0.0, le=1.0, description="fraction of samples in test")
+    train: bounded(B.PROBABILITY) = Field(0.8, description="fraction of samples in train")
+    val: bounded(B.PROBABILITY) = Field(0.1, description="fraction of samples in val")
+    test: bounded(B.PROBABILITY) = Field(0.1, description="fraction of samples in test")
     holdout_hdris: list[str] = Field(default_factory=list,
                                      description="HDRI file stems used only by the test split")
     holdout_textures: list[str] = Field(default_factory=list,
                                         description="skin texture stems used only by the test split")
     holdout_motions: list[str] = Field(default_factory=list,
                                        description="motion file names used only by the test split")
-    identities: int = Field(0, ge=0, description="size of a fixed pool of body identities "
-                            "(shape and gender) drawn from the seed; 0 = a new body per sample")
-    holdout_identities: int = Field(0, ge=0, description="last N identities of the pool, used "
-                                    "only by the test split")
+    identities: bounded(B.IDENTITIES, int) = Field(0, description=(
+        "size of a fixed pool of body identities (shape and gender) drawn from the seed; "
+        "0 = a new body per sample"))
+    holdout_identities: bounded(B.IDENTITIES, int) = Field(0, description=(
+        "last N identities of the pool, used only by the test split"))
 
     @model_validator(mode="after")
     def _sums_to_one(self) -> "SplitConfig":
@@ -258,11 +239,11 @@ class DatasetConfig(Strict):
     """A whole dataset: what to sample, how to render it, how to shard it."""
 
     name: str = Field("bedlamcc", description="dataset name, stored in the manifest")
-    seed: int = Field(0, ge=0, le=2**63 - 1, description="dataset seed; every draw is seeded "
-                      "by (seed, sample index)")
-    num_samples: int = Field(1000, ge=1, le=MAX_SAMPLES, description="samples in the dataset "
-                             "(may grow on resume, never shrink)")
-    shard_size: int = Field(100, ge=1, le=100_000, description="samples per tar shard")
+    seed: bounded(B.SEED, int) = Field(0, description="dataset seed; every draw is seeded by "
+                                      "(seed, sample index)")
+    num_samples: bounded(B.NUM_SAMPLES, int) = Field(1000, description="samples in the dataset "
+                                                     "(may grow on resume, never shrink)")
+    shard_size: bounded(B.SHARD_SIZE, int) = Field(100, description="samples per tar shard")
     splits: SplitConfig = Field(default_factory=SplitConfig)
     camera: CameraConfig = Field(default_factory=CameraConfig)
     lighting: LightingConfig = Field(default_factory=LightingConfig)

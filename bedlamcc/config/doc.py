@@ -1,6 +1,7 @@
 """A resolved config as YAML with every key's description (and unit) as a comment above it
-(``bedlamcc config PRESET``), so users need not read the source. The YAML loads back into the
-same config: comments are the only addition."""
+(``bedlamcc config PRESET``), so users need not read the source; a number's comment ends with
+its allowed range (``bedlamcc.config.bounds``). The YAML loads back into the same config:
+comments are the only addition."""
 from __future__ import annotations
 
 import inspect
@@ -8,6 +9,8 @@ import textwrap
 
 import yaml
 from pydantic import BaseModel
+
+from bedlamcc.config.bounds import limits
 
 WIDTH = 96
 
@@ -21,6 +24,7 @@ def annotated_yaml(config: BaseModel, header: str = "") -> str:
 
 def _section_lines(section: BaseModel, indent: int) -> list[str]:
     lines: list[str] = []
+    table = limits(type(section))
     for name, field in type(section).model_fields.items():
         value = getattr(section, name)
         if isinstance(value, BaseModel):
@@ -28,7 +32,9 @@ def _section_lines(section: BaseModel, indent: int) -> list[str]:
             lines.append(" " * indent + f"{name}:")
             lines += _section_lines(value, indent + 2)
         else:
-            lines += _comment(field.description or "", indent)
+            limit = table.get(name) or table.get(f"{name}.0") or table.get(f"{name}.*")
+            text = " ".join(filter(None, [field.description, limit and f"({limit.allowed()})"]))
+            lines += _comment(text, indent)
             lines.append(" " * indent + f"{name}: {_flow(section.model_dump(mode='json')[name])}")
     return lines
 
