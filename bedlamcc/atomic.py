@@ -13,7 +13,7 @@ import json
 import os
 import re
 import socket
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import BinaryIO, Iterator
 
@@ -85,7 +85,8 @@ def atomic_open(path: str | Path) -> Iterator[BinaryIO]:
             os.fsync(handle.fileno())
         os.replace(tmp, path)
     finally:
-        tmp.unlink(missing_ok=True)
+        with suppress(OSError):  # best effort: a read-only folder must not hide the first error
+            tmp.unlink(missing_ok=True)
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
@@ -94,6 +95,19 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         handle.write(data)
 
 
+def write_if_changed(path: str | Path, data: bytes) -> bool:
+    """Write ``data`` to ``path`` atomically unless the file already holds exactly it (a re-run
+    on a complete dataset writes nothing); returns whether it wrote."""
+    path = Path(path)
+    try:
+        if path.stat().st_size == len(data) and path.read_bytes() == data:
+            return False
+    except OSError:
+        pass
+    atomic_write_bytes(path, data)
+    return True
+
+
 def atomic_write_json(path: str | Path, data: dict) -> None:
-    """Write ``data`` as indented, key-sorted JSON atomically."""
-    atomic_write_bytes(path, (json.dumps(data, indent=1, sort_keys=True) + "\n").encode())
+    """Write ``data`` as indented, key-sorted JSON atomically (nothing when the file holds it)."""
+    write_if_changed(path, (json.dumps(data, indent=1, sort_keys=True) + "\n").encode())

@@ -8,10 +8,14 @@ complete and by ``bedlamcc merge`` for sliced runs.
 """
 from __future__ import annotations
 
+import errno
 import io
+import json
 import re
+import shutil
 import sys
 import time
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,11 +24,11 @@ import yaml
 from tqdm import tqdm
 
 from bedlamcc import __version__
-from bedlamcc.atomic import sweep_stale
+from bedlamcc.atomic import sweep_stale, write_if_changed
 from bedlamcc.bodies import make_body_model
 from bedlamcc.config.dataset import ConfigError, DatasetConfig, config_diff, config_record, config_sha256, read_yaml
-from bedlamcc.errors import Interrupted
-from bedlamcc.estimate import first_shard_announcer
+from bedlamcc.errors import BedlamError, Interrupted, OutputError
+from bedlamcc.estimate import bytes_text, first_shard_announcer
 from bedlamcc.executors import run_local, run_ray
 from bedlamcc.folders import check_folder, ensure_folder
 from bedlamcc.shards import (
@@ -38,6 +42,7 @@ from bedlamcc.shards import (
     write_manifest,
 )
 from bedlamcc.topology import save_topology
+from bedlamcc.writers import registered_writer
 
 CONFIG_FILE = "dataset.yaml"
 
@@ -56,6 +61,8 @@ class GenerateSummary:
     splits: dict = field(default_factory=dict)
     manifest: Path | None = None
     notes: list[str] = field(default_factory=list)
+    sliced: bool = False  # a --slice / --shard-range run
+    complete_shards: int = 0  # of the whole plan, after the run
 
     def text(self) -> str:
         rate = self.samples_rendered / self.wall_s if self.wall_s > 0 else 0.0
@@ -64,8 +71,13 @@ class GenerateSummary:
                  f"{self.wall_s:.1f} s ({rate:.2f} samples/s; Cycles {self.render_s:.1f} s)"]
         if self.splits:
             lines.append("samples per split: " + ", ".join(f"{k} {v}" for k, v in self.splits.items()))
-        lines.append(f"manifest: {self.manifest}" if self.manifest else
-                     "slice done; run `bedlamcc merge` once every slice is complete")
+        if self.manifest:
+            lines.append(f"manifest: {self.manifest}")
+        elif self.sliced:
+            lines.append("slice done; run `bedlamcc merge` once every slice is complete")
+        else:
+            lines.append(f"{self.complete_shards} of {self.shards_total} shard(s) complete; run the "
+                         f"same command again to finish")
         return "\n".join(lines)
 
 
@@ -157,7 +169,7 @@ def write_topology(body_model, out_dir: Path) -> None:
     """Store the dataset's topology (faces, vertex parts, joint names) of ``body_model``."""
     buffer = io.BytesIO()
     save_topology(buffer, body_model)
-    atomic_write_bytes(out_dir / "topology.npz", buffer.getvalue())
+    write_if_changed(out_dir / "topology.npz", buffer.getvalue())
 
 
 def select_shards(plans: list[ShardPlan], shard_range: tuple[int, int] | None) -> list[ShardPlan]:
@@ -187,11 +199,18 @@ def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
     shard, to ``say`` (default: a line on stderr).
 
     Ctrl-C raises ``Interrupted`` saying how many shards are complete (they are kept) and how to
-    resume."""
+    resume. A failed write (a full disk, a read-only folder) raises ``OutputError``: one line
+    with the folder, the shards kept and, for a full disk, the space the rest needs. A run whose
+    shards another live run is writing raises ``WriterLockError`` (:mod:`bedlamcc.writers`)."""
+    out_dir = Path(out_dir)
     try:
-        return _generate(cfg, Path(out_dir), workers, shard_range, show_progress, executor, address, say)
+        return _generate(cfg, out_dir, workers, shard_range, show_progress, executor, address, say)
     except KeyboardInterrupt:
-        raise Interrupted(interrupted_message(cfg, Path(out_dir))) from None
+        raise Interrupted(interrupted_message(cfg, out_dir)) from None
+    except OSError as error:
+        if isinstance(error, BedlamError):
+            raise
+        raise OutputError(write_failure(cfg, out_dir, error)) from None
 
 
 def interrupted_message(cfg: DatasetConfig, out_dir: Path) -> str:
@@ -208,12 +227,30 @@ def _generate(cfg: DatasetConfig, out_dir: Path, workers: int, shard_range: tupl
     start = time.perf_counter()
     check_folder(out_dir, "--out")  # before the body model, which may take a minute to build
     body_model = make_body_model(cfg.body)  # a bad model file fails here, before any write
+    plans = plan_shards(cfg.num_samples, cfg.shard_size)
+    chosen = select_shards(plans, shard_range)
+    config_hash = config_sha256(cfg)
+    ensure_folder(out_dir, "--out")
+    with ExitStack() as writing:
+        try:
+            writing.enter_context(registered_writer(out_dir, (chosen[0].shard_index, chosen[-1].shard_index + 1),
+                                                    config_hash))
+        except OSError as error:
+            if error.errno not in READ_ONLY_ERRNOS:
+                raise
+            return complete_without_writing(cfg, out_dir, plans, config_hash, error, start)
+        return _render_missing(cfg, out_dir, body_model, plans, chosen, config_hash, workers,
+                               shard_range is not None, show_progress, executor, address, say, start)
+
+
+def _render_missing(cfg: DatasetConfig, out_dir: Path, body_model, plans: list[ShardPlan],
+                    chosen: list[ShardPlan], config_hash: str, workers: int, sliced: bool,
+                    show_progress: bool, executor: str, address: str | None, say,
+                    start: float) -> GenerateSummary:
+    """The body of a run that holds its writer entry."""
     note = prepare_output(cfg, out_dir)
     remove_stale_temporaries(out_dir)
     write_topology(body_model, out_dir)
-    plans = plan_shards(cfg.num_samples, cfg.shard_size)
-    config_hash = config_sha256(cfg)
-    chosen = select_shards(plans, shard_range)
     pending, redo_note = pending_shards(out_dir, chosen, config_hash)
     announce = first_shard_announcer(sum(p.count for p in pending), out_dir, workers,
                                      say or _to_stderr)
@@ -230,12 +267,71 @@ def _generate(cfg: DatasetConfig, out_dir: Path, workers: int, shard_range: tupl
                               time.perf_counter() - start,
                               sum(r["timing"]["render_s"] for r in new_records),
                               sum(r["timing"]["wall_s"] for r in new_records),
-                              notes=[*body_model.notes, *(n for n in (note, redo_note) if n)])
+                              notes=[*body_model.notes, *(n for n in (note, redo_note) if n)], sliced=sliced)
     records = collect_records(out_dir, plans, config_hash)
+    summary.complete_shards = len(records)
     if len(records) == len(plans):
         manifest = write_manifest(out_dir, config_record(cfg), records, __version__, config_hash)
         summary.splits, summary.manifest = manifest["splits"], out_dir / "manifest.json"
     return summary
+
+
+READ_ONLY_ERRNOS = (errno.EROFS, errno.EACCES, errno.EPERM)
+FULL_ERRNOS = (errno.ENOSPC, errno.EDQUOT)
+
+
+def complete_without_writing(cfg: DatasetConfig, out_dir: Path, plans: list[ShardPlan], config_hash: str,
+                             error: OSError, start: float) -> GenerateSummary:
+    """A folder that cannot be written: the summary of a complete dataset of ``cfg`` (nothing
+    written), else OutputError saying what it holds."""
+    stored = read_stored_config(out_dir / CONFIG_FILE) if (out_dir / CONFIG_FILE).is_file() else None
+    same = stored is not None and not config_diff(stored, config_record(cfg))
+    records = collect_records(out_dir, plans, config_hash) if same else []
+    if same and len(records) == len(plans) and (out_dir / "manifest.json").is_file():
+        summary = GenerateSummary(out_dir, len(plans), 0, 0, time.perf_counter() - start, 0.0,
+                                  notes=[f"{out_dir} is read-only ({error.strerror}) and complete: "
+                                         f"nothing to render, nothing written"])
+        summary.complete_shards, summary.manifest = len(plans), out_dir / "manifest.json"
+        summary.splits = read_manifest_splits(out_dir)
+        return summary
+    if stored is None:
+        held = "no dataset"
+    elif same:
+        held = f"{len(records)} of the {len(plans)} shard(s) of this config"
+    elif growth_of(stored, config_record(cfg)):
+        held = f"{stored['num_samples']} of the {cfg.num_samples} samples asked for"
+    else:
+        held = "a dataset of another config"
+    raise OutputError(f"{out_dir} cannot be written ({error.strerror}) and holds {held}; make it "
+                      f"writable or use another --out")
+
+
+def read_manifest_splits(out_dir: Path) -> dict:
+    """The per-split counts of a dataset's manifest ({} when unreadable)."""
+    try:
+        return json.loads((out_dir / "manifest.json").read_text()).get("splits", {})
+    except (OSError, ValueError):
+        return {}
+
+
+def write_failure(cfg: DatasetConfig, out_dir: Path, error: OSError) -> str:
+    """The one line of a failed write: a full disk names the space the rest needs."""
+    number = getattr(error, "errno", None) or getattr(getattr(error, "cause", None), "errno", None)
+    reason = getattr(error, "strerror", None) or getattr(getattr(error, "cause", None), "strerror", None) or str(error)
+    plans = plan_shards(cfg.num_samples, cfg.shard_size)
+    records = collect_records(out_dir, plans, config_sha256(cfg)) if (out_dir / "shards").is_dir() else []
+    kept = f"{len(records)} of {len(plans)} shard(s) complete and kept in {out_dir / 'shards'}"
+    if number not in FULL_ERRNOS:
+        return f"cannot write into {out_dir} ({reason}); {kept}; fix that and run the same command again to resume"
+    left = cfg.num_samples - sum(r["count"] for r in records)
+    if records:
+        per_sample = sum((out_dir / r["path"]).stat().st_size for r in records) / sum(r["count"] for r in records)
+        need = f"about {bytes_text(left * per_sample)} more ({bytes_text(per_sample)} a sample so far)"
+    else:
+        need = "the space `bedlamcc generate --dry-run` estimates"
+    free = bytes_text(shutil.disk_usage(out_dir).free) if out_dir.is_dir() else "?"
+    return (f"the disk of {out_dir} is full ({reason}; {free} free); {kept}; the {left} samples left need "
+            f"{need}: free space and run the same command again to resume")
 
 
 def _to_stderr(line: str) -> None:
