@@ -34,14 +34,24 @@ def temp_path(path: str | Path, kind: str = "tmp") -> Path:
 
 
 def pid_alive(pid: int) -> bool:
-    """Whether process ``pid`` exists on this machine."""
+    """Whether process ``pid`` exists on this machine and is not a zombie (dead, not yet reaped:
+    e.g. a Ray worker orphaned by its lost node, until an init that reaps slowly, or never,
+    collects it)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
-        return True  # it exists, owned by someone else
-    return True
+        pass  # it exists, owned by someone else
+    return not _is_zombie(pid)
+
+
+def _is_zombie(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False  # no /proc (macOS), or it has just been reaped
+    return stat.rpartition(")")[2].split()[:1] == ["Z"]
 
 
 def owner_is_dead(host: str, pid: int) -> bool:

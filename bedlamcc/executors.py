@@ -8,6 +8,14 @@ scene between shards and is replaced after ``render.restart_every`` samples
 (``maxtasksperchild`` locally, ``max_calls`` on Ray). Ray workers must see the output folder
 (a shared file system).
 
+A Ray task whose worker process dies (killed, out of memory) or whose node is lost mid-shard is
+rendered again from scratch on a live worker, up to ``RAY_RETRIES`` times; the dead worker's
+``.NAME.partial-HOST-PID`` file never becomes the shard (only a complete render is renamed into
+place) and is swept later. The re-render is byte-identical, being seeded by sample index. A
+shard whose retries run out stops the run with a one-line ``RenderError`` (rerunning the same
+command resumes); a domain error (``BedlamError``) of a task is raised as itself, without Ray's
+remote traceback, as the local pool does; the shards still running are then cancelled.
+
 Local workers never see Ctrl-C (SIGINT is blocked while the pool starts them and ignored in
 them): the parent alone gets the KeyboardInterrupt, terminates the pool and reports once. Their
 temporary files live in the run's scratch folder (``bedlamcc.scratch``), removed at the end.
@@ -25,7 +33,7 @@ from typing import Iterator
 from tqdm import tqdm
 
 from bedlamcc.config.dataset import DatasetConfig, config_record
-from bedlamcc.errors import ConfigError
+from bedlamcc.errors import BedlamError, ConfigError, RenderError
 from bedlamcc.scratch import enter_worker_scratch, run_scratch
 from bedlamcc.shards import ShardPlan
 
@@ -121,6 +129,12 @@ def _drain(progress_queue, bar) -> None:
         pass
 
 
+RAY_RETRIES = 3
+"""Times Ray renders a shard again after its worker process or node died (Ray's default, stated)."""
+CANCEL_WAIT_S = 5.0
+"""How long a failed or interrupted Ray run waits for its cancelled tasks to end."""
+
+
 def run_ray(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], address: str | None,
             show_progress: bool, on_record=None) -> list[dict]:
     """Render ``pending`` shards as Ray tasks; ``address`` None starts a local Ray instance."""
@@ -129,14 +143,61 @@ def run_ray(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], address
     except ImportError:
         raise ConfigError("executor 'ray' needs Ray: pip install '.[cluster]'") from None
     ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
-    task = ray.remote(num_cpus=1, max_calls=max(1, cfg.render.restart_every // cfg.shard_size))(run_shard_task)
-    waiting = [task.remote(config_record(cfg), str(out_dir), plan) for plan in pending]
+    task = ray.remote(num_cpus=1, max_calls=max(1, cfg.render.restart_every // cfg.shard_size),
+                      max_retries=RAY_RETRIES, retry_exceptions=False)(run_shard_task)
+    cfg_data = config_record(cfg)
+    plans = {}
+    for plan in pending:
+        plans[task.remote(cfg_data, str(out_dir), plan)] = plan
+    waiting = list(plans)
     records = []
-    with tqdm(total=sum(p.count for p in pending), unit="sample", disable=not show_progress) as bar:
-        while waiting:
-            done, waiting = ray.wait(waiting, num_returns=1)
-            record = ray.get(done[0])
-            records.append(record)
-            bar.update(record["count"])
-            _report(on_record, record)
+    try:
+        with tqdm(total=sum(p.count for p in pending), unit="sample", disable=not show_progress) as bar:
+            while waiting:
+                done, waiting = ray.wait(waiting, num_returns=1)
+                record = _ray_result(ray, done[0], plans[done[0]])
+                records.append(record)
+                bar.update(record["count"])
+                _report(on_record, record)
+    except BaseException:
+        _cancel(ray, waiting)
+        raise
     return records
+
+
+def _ray_result(ray, ref, plan: ShardPlan) -> dict:
+    """The record of the finished task ``ref`` (shard ``plan``); its failure as the local pool
+    would raise it (a ``BedlamError`` as itself, one line), or a ``RenderError`` once Ray has
+    given up on the shard's worker or node."""
+    try:
+        return ray.get(ref)
+    except ray.exceptions.RayTaskError as error:
+        if isinstance(error.cause, (BedlamError, OSError)):  # OSError: a full disk, as locally
+            raise error.cause from None
+        raise  # a bug: keeps its (remote) traceback
+    except ray.exceptions.RayError as error:  # worker or node lost RAY_RETRIES + 1 times, cancelled, ...
+        lines = str(error).strip().splitlines()
+        raise RenderError(f"{plan.name}: Ray gave up on it ({type(error).__name__}: "
+                          f"{lines[0] if lines else 'no detail'}); the complete shards are kept: "
+                          f"run the same command again to resume") from None
+
+
+def _cancel(ray, refs: list) -> None:
+    """Stop the tasks of ``refs`` (a failed or interrupted run) and collect what they end with,
+    so that Ray reports none of their errors as unhandled (a remote traceback on stderr)."""
+    if not refs:
+        return
+    for ref in refs:
+        try:
+            ray.cancel(ref, force=True)
+        except Exception:  # clean-up must not hide the error being raised
+            pass
+    try:
+        ended, _ = ray.wait(refs, num_returns=len(refs), timeout=CANCEL_WAIT_S)
+    except Exception:
+        return
+    for ref in ended:
+        try:
+            ray.get(ref, timeout=0)
+        except Exception:
+            pass
