@@ -13,7 +13,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from bedlamcc.cli_base import HelpFormatter, OneLineParser, non_negative_int, positive_int, run_command  # stdlib only
+from bedlamcc.cli_base import (  # stdlib only
+    HelpFormatter,
+    OneLineParser,
+    fraction,
+    non_negative_int,
+    positive_int,
+    run_command,
+)
 from bedlamcc.cli_base import package_version as _version
 from bedlamcc.config.presets import SPLITS
 from bedlamcc.errors import ConfigError, DatasetError  # light: no torch
@@ -147,18 +154,23 @@ def run_eval_keypoints(args: argparse.Namespace) -> int:
 
 # --- train-lifter ------------------------------------------------------------------------------
 
-def add_train_lifter_args(parser: argparse.ArgumentParser) -> None:
+def add_drawn_training_args(parser: argparse.ArgumentParser, task: str, default: str, epilog: str) -> None:
+    """The options of a training on drawn examples (no --data): preset of ``task``, run folder, --set."""
     from blade.training.presets import train_preset_names
 
-    presets = [name for name in train_preset_names() if name.split("-", 1)[0] == "lifter"]
-    parser.add_argument("--config", default="lifter-cpu", metavar="PRESET|YAML",
+    presets = [name for name in train_preset_names() if name.split("-", 1)[0] == task]
+    parser.add_argument("--config", default=default, metavar="PRESET|YAML",
                         help=f"training preset ({', '.join(presets)}; in configs/train/) or a YAML file")
     parser.add_argument("--out", required=True, metavar="RUN",
                         help="run folder; a run holding checkpoints resumes from the newest")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a config key, e.g. --set data.dataset=quickstart (repeatable; default: none)")
-    parser.epilog = ("no --data: examples are drawn from the generator config data.dataset (default: paper). "
-                     "Stages: base (default), then --set stage=control --set base_checkpoint=RUN/checkpoints/step_N.pt")
+    parser.epilog = "no --data: examples are drawn from the generator config data.dataset. " + epilog
+
+
+def add_train_lifter_args(parser: argparse.ArgumentParser) -> None:
+    add_drawn_training_args(parser, "lifter", "lifter-cpu", "Stages: base (default), then --set stage=control "
+                            "--set base_checkpoint=RUN/checkpoints/step_N.pt")
 
 
 def run_train_lifter(args: argparse.Namespace) -> int:
@@ -166,6 +178,19 @@ def run_train_lifter(args: argparse.Namespace) -> int:
     from blade.pose.lift.train import train_lifter
 
     train_lifter(args.config, args.out, args.overrides)
+    return 0
+
+
+def add_train_tz_joints_args(parser: argparse.ArgumentParser) -> None:
+    add_drawn_training_args(parser, "tzjoints", "tzjoints-cpu", "Evaluate with blade eval-tz --joints-tz "
+                            "RUN/checkpoints/step_N.pt.")
+
+
+def run_train_tz_joints(args: argparse.Namespace) -> int:
+    """Train (or resume) Tz from the 2D joints; the loop prints the summary."""
+    from blade.pose.lift.train import train_tz_joints
+
+    train_tz_joints(args.config, args.out, args.overrides)
     return 0
 
 
@@ -228,15 +253,42 @@ def add_eval_tz_args(parser: argparse.ArgumentParser) -> None:
                              "--set 'data.test_time.box_scales=[1.15,1.25,1.35]' (default: the checkpoint's)")
     parser.add_argument("--train-data", default=None, metavar="DIR",
                         help="dataset whose train split gives the constant baseline (default: --data)")
+    rows = parser.add_argument_group("depth rows beside F^Tz (per band: constant, image F^Tz, joints Tz, "
+                                     "combined, PnP camera)")
+    rows.add_argument("--joints-tz", default=None, metavar="FILE",
+                      help="a train-tz-joints checkpoint: Tz from the 2D joints' layout (default: none)")
+    rows.add_argument("--lifter", default=None, metavar="FILE",
+                      help="a base lifter checkpoint: its 3D joints give the PnP camera rows (default: none)")
+    rows.add_argument("--joints", default="gt", metavar="SOURCE",
+                      help="2D joints of those rows: gt | mediapipe | a heatmap-network checkpoint")
+    rows.add_argument("--combine", type=fraction, default=None, metavar="W",
+                      help="weight of the joints' Tz in the combined row (default: the best on this split; "
+                           "choose it on validation, then pass it for test)")
 
 
 def run_eval_tz(args: argparse.Namespace) -> int:
     """Evaluate, print the Markdown table and where the files went."""
     from blade.tz.evaluate import eval_tz, markdown
 
+    if args.joints_tz or args.lifter:
+        return run_eval_depth(args)
     report = eval_tz(args.checkpoint, args.data, args.split, args.out, batch_size=args.batch_size,
                      num_workers=args.loader_workers, device=args.device, limit=args.limit,
                      overrides=args.overrides, train_data=args.train_data)
+    print(markdown(report))
+    print(f"written to {report['out_dir']}")
+    return 0
+
+
+def run_eval_depth(args: argparse.Namespace) -> int:
+    """eval-tz with --joints-tz / --lifter: the depth rows of :mod:`blade.evaluation.depth`."""
+    from blade.evaluation.depth import eval_depth, markdown
+    from blade.report import default_report_dir
+
+    out = args.out or default_report_dir(args.checkpoint, "eval-depth", args.split, args.limit)
+    report = eval_depth(args.data, args.split, out, image_tz=args.checkpoint, joints_tz_path=args.joints_tz,
+                        joints=args.joints, lifter=args.lifter, combine=args.combine, train_data=args.train_data,
+                        limit=args.limit)
     print(markdown(report))
     print(f"written to {report['out_dir']}")
     return 0
@@ -435,6 +487,8 @@ COMMANDS = (
      add_eval_keypoints_args, run_eval_keypoints),
     ("train-lifter", "train F^pose as a lifter from 2D joints (+ Tz) on drawn bodies and cameras (stages base, control)",
      add_train_lifter_args, run_train_lifter),
+    ("train-tz-joints", "train Tz from the 2D joints' layout (no image, no intrinsics) on drawn bodies and cameras",
+     add_train_tz_joints_args, run_train_tz_joints),
     ("eval-lifter", "evaluate the lifter on a split (Table 5 rows: no Tz, F^Tz, GT, shuffled; per depth band)",
      add_eval_lifter_args, run_eval_lifter),
     ("eval-tz", "evaluate F^Tz on a split (E_Tz, E_1/Tz per depth band, against a constant)",

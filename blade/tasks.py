@@ -12,7 +12,8 @@ from bedlamcc.errors import ConfigError
 from blade.training.task import Task
 
 TASK_MODULES = {"tz": ("blade.tz.task", "TZ"), "pose": ("blade.pose.task", "POSE"),
-                "lifter": ("blade.pose.lift.task", "LIFTER"), "keypoints": ("blade.keypoints.task", "KEYPOINTS")}
+                "lifter": ("blade.pose.lift.task", "LIFTER"), "keypoints": ("blade.keypoints.task", "KEYPOINTS"),
+                "tzjoints": ("blade.pose.lift.depth", "TZ_JOINTS")}
 """Task name -> (module, attribute) of its task object, imported on first use."""
 
 __all__ = ["TASK_MODULES", "Task", "get_task", "task_for_preset"]

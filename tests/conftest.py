@@ -62,8 +62,9 @@ def tiny_dataset(tmp_path_factory):
 @pytest.fixture(scope="session")
 def tiny_models(tiny_dataset, tmp_path_factory):
     """F^Tz, a base F^pose and a control F^pose (tiny presets), each trained two steps on
-    ``tiny_dataset``, and a base and a control lifter (two steps on drawn examples): paths of
-    their checkpoints under "tz", "base", "pose", "lifter_base", "lifter"."""
+    ``tiny_dataset``, a base and a control lifter and Tz from the joints (two steps on drawn
+    examples): paths of their checkpoints under "tz", "base", "pose", "lifter_base", "lifter",
+    "tz_joints"."""
     from blade.cli import main as blade_main
 
     root = tmp_path_factory.mktemp("models")
@@ -79,5 +80,7 @@ def tiny_models(tiny_dataset, tmp_path_factory):
     lifter_base = root / "lifter-base" / step
     assert blade_main(["train-lifter", *lifter, "--out", str(root / "lifter"), "--set", "stage=control",
                        "--set", f"base_checkpoint={lifter_base}"]) == 0
+    assert blade_main(["train-tz-joints", "--config", "tzjoints-tiny", "--set", "steps=2",
+                       "--out", str(root / "tz-joints")]) == 0
     return {"tz": root / "tz" / step, "base": base, "pose": root / "control" / step,
-            "lifter_base": lifter_base, "lifter": root / "lifter" / step}
+            "lifter_base": lifter_base, "lifter": root / "lifter" / step, "tz_joints": root / "tz-joints" / step}

@@ -48,13 +48,15 @@ class LiftModelConfig(Strict):
     shape_dim: int | None = Field(None, gt=0)
 
 
-    @field_validator("input_joints")
-    @classmethod
-    def _known_joints(cls, value: list[str]) -> list[str]:
-        unknown = sorted(set(value) - set(JOINT_NAMES))
-        if unknown or not value:
-            raise ValueError(f"unknown joints {unknown}; use names of {list(JOINT_NAMES)}")
-        return value
+    _known_joints = field_validator("input_joints")(classmethod(lambda cls, value: known_joints(value)))
+
+
+def known_joints(value: list[str]) -> list[str]:
+    """``value`` when it is a non-empty list of joint names (ValueError otherwise)."""
+    unknown = sorted(set(value) - set(JOINT_NAMES))
+    if unknown or not value:
+        raise ValueError(f"unknown joints {unknown}; use names of {list(JOINT_NAMES)}")
+    return value
 
 
 class LiftDataConfig(LoopDataConfig):

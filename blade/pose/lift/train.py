@@ -1,6 +1,7 @@
-"""Training of the lifter on drawn examples: the dataset config's body model, a pool of bodies
-(built once per run folder and kept there as ``body_pool.npz``, so a resumed run reuses it),
-then the shared loop (:mod:`blade.training.loop`; run folder and resume rules there)."""
+"""Training on drawn examples (the lifter, and Tz from the joints): the dataset config's body
+model, a pool of bodies (built once per run folder and kept there as ``body_pool.npz``, so a
+resumed run reuses it), then the shared loop (:mod:`blade.training.loop`; run folder and
+resume rules there)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -10,14 +11,17 @@ import numpy as np
 from bedlamcc.bodies import make_body_model
 from bedlamcc.config.dataset import load_config
 from bedlamcc.folders import ensure_folder
-from blade.pose.body_layer import vertex_subset
-from blade.pose.lift.config import LiftTrainConfig, validate_lift_config
+from blade.pose.lift.config import LiftLossConfig, LiftTrainConfig, validate_lift_config
+from blade.pose.lift.depth import TZ_JOINTS, TzJointsTask, TzJointsTrainConfig
 from blade.pose.lift.draws import PoolSource, build_pool
 from blade.pose.lift.task import LiftTask
 from blade.pose.train import bind_body_model
 from blade.training.loop import TrainSummary, train
 
 POOL_FILE = "body_pool.npz"
+CLEARANCE_VERTICES = 1024
+"""Vertices a pool keeps per body when the task has no vertex loss: enough for the camera's
+clearance to the skin (as the lifter's ``lifter-cpu`` pool, so the two can share one)."""
 
 
 def train_lifter(config: str | Path | LiftTrainConfig | dict, out_dir: str | Path,
@@ -27,11 +31,23 @@ def train_lifter(config: str | Path | LiftTrainConfig | dict, out_dir: str | Pat
     dataset = load_config(cfg.data.dataset)
     body_model = make_body_model(dataset.body)
     cfg = bind_body_model(cfg, body_model, validate_lift_config)
-    task = LiftTask(body_model, cfg.loss, dataset)
+    return train_on_draws(LiftTask(body_model, cfg.loss, dataset), cfg, out_dir)
+
+
+def train_tz_joints(config: str | Path | TzJointsTrainConfig | dict, out_dir: str | Path,
+                    overrides: list[str] | None = None) -> TrainSummary:
+    """Train (or resume) the joints' Tz network (:mod:`blade.pose.lift.depth`) into ``out_dir``."""
+    cfg = TZ_JOINTS.load_config(config, overrides)
+    dataset = load_config(cfg.data.dataset)
+    task = TzJointsTask(make_body_model(dataset.body), LiftLossConfig(vertex_subset=CLEARANCE_VERTICES), dataset)
+    return train_on_draws(task, cfg, out_dir)
+
+
+def train_on_draws(task: LiftTask, cfg, out_dir: str | Path) -> TrainSummary:
+    """Build (or read) the run's body pool for ``task`` (bound to a body model and a dataset
+    config) and train it on the loop."""
     run_dir = ensure_folder(out_dir, "--out")
-    index = vertex_subset(len(body_model.vertex_part), cfg.loss.vertex_subset)
-    if index is None:
-        index = np.arange(len(body_model.vertex_part))
-    task.pool = build_pool(dataset, body_model, cfg.data.pool_size, cfg.data.pool_seed, index,
+    index = task.vertex_index if task.vertex_index is not None else np.arange(len(task.body_model.vertex_part))
+    task.pool = build_pool(task.dataset, task.body_model, cfg.data.pool_size, cfg.data.pool_seed, index,
                            cache=run_dir / POOL_FILE)
     return train(task, cfg, PoolSource(task.pool, cfg.data.train_split), run_dir)
