@@ -426,6 +426,9 @@ def add_predict_args(parser: argparse.ArgumentParser) -> None:
                              "--keypoints', falling back to --pose where neither finds the joints (default: none)")
     parser.add_argument("--keypoints", default=None, metavar="FILE",
                         help="a heatmap-network checkpoint (train-keypoints): 2D joints where MediaPipe finds none")
+    parser.add_argument("--tz-joints", default=None, metavar="FILE",
+                        help="a train-tz-joints checkpoint: Tz from the 2D joints' layout where a 2D source finds "
+                             "them, else --tz on the image (default: none)")
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for NAME.json, NAME.ply, NAME_overlay.png")
     parser.add_argument("--strict", action="store_true",
                         help="exit 1 when a prediction fails a plausibility check (mesh behind the camera, "
@@ -442,7 +445,7 @@ def run_predict(args: argparse.Namespace) -> int:
 
     return predict_photos(args.inputs, Path(args.out), tz=args.tz, pose=args.pose, masks=args.mask,
                           device=args.device, lifter=args.lifter, keypoints=args.keypoints,
-                          strict=args.strict)
+                          tz_joints=args.tz_joints, strict=args.strict)
 
 
 # --- export ------------------------------------------------------------------------------------

@@ -42,6 +42,17 @@ def test_corruption_without_noise_is_the_identity_and_limb_drop_drops_a_whole_li
     assert any(set(np.flatnonzero(~dropped)) == set(limb) for limb in LIMB_INDEX)
 
 
+def test_framing_keeps_the_joints_above_a_line_and_the_top_one_always():
+    rng = np.random.default_rng(2)
+    framed = JointNoiseConfig(jitter=0, drop=0, limb_drop=0, outlier=0, frame=1.0)
+    for _ in range(20):
+        uv = rng.uniform(0, 100, (22, 2))
+        _, valid = corrupt(uv, np.ones(22, bool), framed, rng)
+        kept, cut = uv[valid, 1], uv[~valid, 1]
+        assert valid[np.argmin(uv[:, 1])] and (cut.size == 0 or kept.max() < cut.min())
+        assert valid.sum() >= 1
+
+
 def test_mediapipe_landmarks_map_onto_the_source_joints():
     landmarks = np.zeros((33, 3))
     landmarks[:, :2] = np.arange(66).reshape(33, 2)

@@ -49,3 +49,16 @@ def test_a_far_body_needs_the_prior_which_then_decides():
                                        prior_weight=1.0)
     assert free is None or abs(free.tz - 8.0) > abs(anchored.tz - 8.0)
     assert anchored.tz == pytest.approx(8.0, rel=0.02) and anchored.f == pytest.approx(2000.0, rel=0.05)
+
+
+def test_a_lens_prior_decides_the_scale_a_flat_body_leaves_open():
+    rng = np.random.default_rng(3)
+    joints = body_joints(rng)
+    joints[:, 2] = 0.0  # no depth spread: only f / Tz is seen
+    uv = project(joints, 800.0, np.array([0.0, 0.0, 2.0]), (0, 0))
+    camera = solve_focal_translation(joints, uv, np.ones(len(joints), bool), (0, 0), f_prior=800.0, f_weight=1.0)
+    assert camera.f == pytest.approx(800.0, rel=1e-6) and camera.tz == pytest.approx(2.0, rel=1e-6)
+    both = solve_focal_translation(joints, uv, np.ones(len(joints), bool), (0, 0), tz_prior=1.0, prior_weight=1.0,
+                                   f_prior=800.0, f_weight=1.0)
+    assert 1.0 < both.tz < 2.0 and 400.0 < both.f < 800.0  # between the two priors
+    assert both.f / both.tz == pytest.approx(400.0, rel=0.15)  # the joints still mostly fitted

@@ -9,8 +9,11 @@ a pinhole camera with focal ``f`` (px) and the pelvis at ``T`` (m) satisfies, pe
 
 linear in ``(f, f Tx, f Ty, Tz)``: one least-squares solve. Perspective separates ``f`` from
 ``Tz`` only through the joints' depth spread (a body far away gives only f / Tz); a prior on
-``Tz`` (``tz_prior`` (m) with weight ``prior_weight``, e.g. Tz from the joints' layout) adds one
-row ``w (Tz - Tz_prior) = 0`` scaled to the joint rows, so it decides when the joints cannot.
+``Tz`` (``tz_prior`` (m) with weight ``prior_weight``, e.g. Tz from the joints' layout) and one on
+``f`` (``f_prior`` (px) with ``f_weight``, e.g. a photo's usual lens) add the rows
+``w s (Tz - Tz_prior) / Tz_prior = 0`` and ``w s (f - f_prior) / f_prior = 0``, where ``s``
+is what a relative change of Tz (or f) moves the joint rows by, so they decide when the joints
+cannot and a weight of 1 trusts a prior as much as all the joints' perspective together.
 """
 from __future__ import annotations
 
@@ -38,7 +41,8 @@ class PnPCamera:
 
 def solve_focal_translation(joints: np.ndarray, uv: np.ndarray, valid: np.ndarray,
                             principal_point: tuple[float, float], tz_prior: float | None = None,
-                            prior_weight: float = 0.0) -> PnPCamera | None:
+                            prior_weight: float = 0.0, f_prior: float | None = None,
+                            f_weight: float = 0.0) -> PnPCamera | None:
     """The camera of the docstring from the ``valid`` joints (at least 3), or None when the
     solve is degenerate or puts the body behind the camera."""
     valid = np.asarray(valid, bool)
@@ -51,10 +55,15 @@ def solve_focal_translation(joints: np.ndarray, uv: np.ndarray, valid: np.ndarra
     rows[:n, 0], rows[:n, 1], rows[:n, 3] = X[:, 0], 1.0, -d[:, 0]
     rows[n:, 0], rows[n:, 2], rows[n:, 3] = X[:, 1], 1.0, -d[:, 1]
     rhs = np.concatenate([d[:, 0] * X[:, 2], d[:, 1] * X[:, 2]])
+    sensitivity = np.sqrt(n) * np.abs(d).mean()  # of the joint rows to Tz (px), per metre
     if tz_prior is not None and prior_weight > 0:
-        scale = prior_weight * np.sqrt(n) * np.abs(d).mean()  # comparable to the joint rows
+        scale = prior_weight * sensitivity  # a relative change of Tz moves the rows by d Tz
         rows = np.vstack([rows, [0.0, 0.0, 0.0, scale]])
         rhs = np.append(rhs, scale * tz_prior)
+    if f_prior is not None and f_weight > 0:
+        scale = f_weight * np.sqrt(n) * np.abs(X[:, :2]).mean()  # a relative change of f moves them by f X
+        rows = np.vstack([rows, [scale, 0.0, 0.0, 0.0]])
+        rhs = np.append(rhs, scale * f_prior)
     solution, *_ = np.linalg.lstsq(rows, rhs, rcond=None)
     f, a, b, tz = solution
     if not (np.isfinite(solution).all() and f > 0 and tz > MIN_TZ):

@@ -14,16 +14,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import torch
 from tqdm import tqdm
 
 from bedlamcc.errors import ConfigError, DatasetError
 from blade.camera.pnp import solve_focal_translation
 from blade.data.sources import ShardSource, split_tz_values
 from blade.metrics import band_masks
-from blade.pose.lift.depth import load_tz_joints
+from blade.pose.lift.depth import joints_tz, load_tz_joints
 from blade.pose.lift.inference import load_lifter_model
-from blade.pose.lift.joints2d import lifter_input
 from blade.report import ReportWriter, markdown_table
 from blade.tz.evaluate import METRICS, constant_baseline
 from blade.tz.source import tz_resolver
@@ -31,13 +29,6 @@ from blade.wild.landmarks import joint_source
 
 PRIOR_WEIGHT = 1.0
 """Weight of the Tz prior row in the PnP solve (:mod:`blade.camera.pnp`)."""
-
-
-def joints_tz(model, uv: np.ndarray, valid: np.ndarray) -> float:
-    """Tz (m) of the joints' Tz network on (22, 2) px joints and (22,) validity."""
-    inputs = lifter_input(uv, valid)
-    with torch.no_grad():
-        return float(model.tz(inputs["joints_2d"][None], inputs["visibility"][None])[0])
 
 
 def combined(tz_image: np.ndarray, tz_joints: np.ndarray, weight: float) -> np.ndarray:

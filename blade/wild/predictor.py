@@ -1,11 +1,18 @@
 """``Predictor``: a body mesh and a full perspective camera for a photo of a person.
 
-photo -> person mask (MediaPipe, or the user's) -> F^Tz on the mask's crop -> the body given Tz
--> the silhouette solver (f, Tx, Ty at that Tz) -> the mesh in camera coordinates. The body
-comes from the lifter (``lifter``) on the best 2D joints of the photo: MediaPipe's landmarks
-when they give at least :data:`MIN_JOINTS` joints, else the heatmap network's (``keypoints``)
-on the mask's crop when it does; otherwise, and without a lifter, from the image F^pose. The
-prediction's ``pose_source`` says which. The networks and the solver work on the photo downscaled to at most
+photo -> person mask (MediaPipe, or the user's) -> the photo's 2D joints -> Tz -> the body given
+Tz -> the silhouette solver (f, Tx, Ty at that Tz) -> the mesh in camera coordinates.
+
+- 2D joints (with a lifter or a joints' Tz network): MediaPipe's landmarks when they give at
+  least :data:`MIN_JOINTS` joints, else the heatmap network's (``keypoints``) on the mask's crop
+  when it does.
+- Tz: from the joints' layout (``tz_joints``, :mod:`blade.pose.lift.depth`: no image, no
+  intrinsics, so it carries over from renders to photos) when there are joints, else F^Tz on the
+  mask's crop. ``tz_source`` says which.
+- Body: the lifter (``lifter``) on the joints; otherwise, and without a lifter, the image
+  F^pose. ``pose_source`` says which.
+
+The networks and the solver work on the photo downscaled to at most
 ``blade.wild.images.WORK_SIDE`` px; every result is given in the original photo's pixels.
 
 Frames and units: OpenCV camera (x right, y down, z forward), metres, ``K`` in pixels with
@@ -23,10 +30,14 @@ from pathlib import Path
 import numpy as np
 
 from bedlamcc.raster import project
+from bedlamcc.skeleton import JOINT_NAMES
+from blade.camera.pnp import solve_focal_translation
 from blade.camera.solver import solve_camera
 from blade.keypoints.detector import KeypointDetector
+from blade.keypoints.joints import SOURCE_JOINTS
 from blade.models.default import default_checkpoint
 from blade.pose.inference import load_pose_model
+from blade.pose.lift.depth import joints_tz, load_tz_joints
 from blade.pose.lift.inference import load_lifter_model
 from blade.training.devices import pick_device
 from blade.tz.source import TzPredictor
@@ -37,8 +48,12 @@ from blade.wild.landmarks import landmarks_to_joints
 MIN_PERSON_FRACTION = 0.01
 """A mask covering less of the image than this is "no person found / too small"."""
 MIN_JOINTS = 5
-"""Fewest 2D joints a source must give for the lifter to use it (a head-and-shoulders portrait
-gives MediaPipe's head, neck, shoulders and an elbow)."""
+"""Fewest of the 17 source joints a 2D source must give for the lifter and the joints' Tz to
+use it (a head-and-shoulders portrait gives MediaPipe's head, neck, shoulders and an elbow)."""
+PRIOR_WEIGHT = 1.0
+"""Weight of each prior (the layout's Tz, the lens) against the joints' perspective in the PnP
+solve (:mod:`blade.camera.pnp`: 1 trusts a prior as much as all the joints together)."""
+SOURCE_MASK = np.array([name in SOURCE_JOINTS for name in JOINT_NAMES])
 
 
 @dataclass
@@ -63,6 +78,7 @@ class Prediction:
     seconds: float = 0.0
     warnings: list[str] = field(default_factory=list)
     pose_source: str = "image network"
+    tz_source: str = "image F^Tz"
     checks: list[dict] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
@@ -75,8 +91,8 @@ class Prediction:
         fov = math.degrees(2 * math.atan(self.image_size[0] / (2 * self.f_px)))
         failed = self.failed_checks
         verdict = f"{len(failed)} check(s) failed: {', '.join(c['name'] for c in failed)}" if failed else "all checks passed"
-        return (f"{self.name}: Tz {self.tz:.2f} m, f {self.f_px:.0f} px ({fov:.0f} degrees), mask IoU "
-                f"{self.mask_iou_percent:.0f} %, body from {self.pose_source}; {verdict}")
+        return (f"{self.name}: Tz {self.tz:.2f} m ({self.tz_source}), f {self.f_px:.0f} px ({fov:.0f} degrees), "
+                f"mask IoU {self.mask_iou_percent:.0f} %, body from {self.pose_source}; {verdict}")
 
     def to_json(self) -> dict:
         return {"name": self.name, "image_size": self.image_size, "body_model": self.body_model,
@@ -84,7 +100,7 @@ class Prediction:
                 "shape": self.shape.tolist(), "rotations": self.rotations.tolist(),
                 "joints_cam": self.joints_cam.tolist(), "joints_2d": self.joints_2d.tolist(),
                 "mask_iou_percent": self.mask_iou_percent, "seconds": self.seconds,
-                "warnings": self.warnings, "pose_source": self.pose_source, "checks": self.checks,
+                "warnings": self.warnings, "pose_source": self.pose_source, "tz_source": self.tz_source, "checks": self.checks,
                 "notes": self.notes,
                 "conventions": "OpenCV camera, metres; K in px of the original image (pixel "
                                "centres on integers); rotations: row 0 root in camera frame"}
@@ -97,7 +113,7 @@ class Predictor:
 
     def __init__(self, tz: str | Path | None = None, pose: str | Path | None = None,
                  device: str = "cpu", segmenter=None, lifter: str | Path | None = None,
-                 keypoints: str | Path | None = None):
+                 keypoints: str | Path | None = None, tz_joints: str | Path | None = None):
         self.device = pick_device(device)
         self.tz_path = Path(tz) if tz else default_checkpoint("tz")
         self.pose_path = Path(pose) if pose else default_checkpoint("pose")
@@ -105,6 +121,7 @@ class Predictor:
         self.pose_model = load_pose_model(self.pose_path, self.device)
         self.lifter = load_lifter_model(lifter) if lifter else None
         self.keypoints = KeypointDetector(keypoints) if keypoints else None
+        self.tz_joints = load_tz_joints(tz_joints) if tz_joints else None
         self._segmenter = segmenter
 
     @property
@@ -115,36 +132,67 @@ class Predictor:
             self._segmenter = MediaPipeSegmenter()
         return self._segmenter
 
+    @property
+    def wants_joints(self) -> bool:
+        return self.lifter is not None or self.tz_joints is not None
+
     def predict(self, image, mask: np.ndarray | None = None, name: str = "image") -> Prediction:
         """``image``: a path or an (H, W, 3) uint8 RGB array; ``mask``: optional (H, W) bool
         person mask of the same size (else MediaPipe's). ImageInputError when no usable person."""
         photo = image if isinstance(image, Photo) else _as_photo(image, name)
         start = time.perf_counter()
         work_mask, landmarks = self._work_mask(photo, mask)
-        tz = self.tz_model.crop_tz(photo.work, work_mask)
-        mesh, source, joints_2d = self._body(photo, work_mask, landmarks, tz)
+        joints = self._joints(photo, work_mask, landmarks) if self.wants_joints else None
+        tz, tz_source = self._tz(photo, work_mask, joints)
+        mesh, source = self._body(photo, joints, tz)
+        camera = self._pnp(photo, mesh, joints, tz if tz_source != "image F^Tz" else None)
+        if camera is not None:
+            tz, tz_source = camera.tz, f"PnP of the lifted joints, {tz_source} and a lens prior"
         solution = solve_camera(mesh["vertices"], self.pose_model.body_model.faces, work_mask, tz)
         result = self._result(photo, work_mask, solution, mesh, time.perf_counter() - start)
-        result.pose_source = source
-        uv, valid = joints_2d if joints_2d is not None else landmarks_to_joints(landmarks, photo.work.shape[1::-1])
+        result.pose_source, result.tz_source = source, tz_source
+        uv, valid = joints[:2] if joints is not None else landmarks_to_joints(landmarks, photo.work.shape[1::-1])
         result.checks = run_checks(result, (uv + 0.5) / photo.scale - 0.5, valid)
         result.warnings = [check["message"] for check in result.failed_checks]
         return result
 
-    def _body(self, photo: Photo, work_mask: np.ndarray, landmarks, tz: float):
-        """(mesh given Tz, where it came from, the 2D joints the lifter used in work-image px or
-        None): see the module docstring."""
+    def _joints(self, photo: Photo, work_mask: np.ndarray, landmarks):
+        """(uv (22, 2) work-image px, valid (22,), source name) of the best 2D source giving at
+        least MIN_JOINTS of the source joints, or None."""
+        height, width = photo.work.shape[:2]
+        uv, valid = landmarks_to_joints(landmarks, (width, height))
+        if (valid & SOURCE_MASK).sum() >= MIN_JOINTS:
+            return uv, valid, "MediaPipe joints"
+        if self.keypoints is not None:
+            uv, valid, _ = self.keypoints.image_joints(photo.work, work_mask)
+            if (valid & SOURCE_MASK).sum() >= MIN_JOINTS:
+                return uv, valid, "heatmap-network joints"
+        return None
+
+    def _tz(self, photo: Photo, work_mask: np.ndarray, joints) -> tuple[float, str]:
+        """Tz (m) and where it came from (see the module docstring)."""
+        if self.tz_joints is not None and joints is not None:
+            return joints_tz(self.tz_joints, joints[0], joints[1] & SOURCE_MASK), f"layout of the {joints[2]}"
+        return self.tz_model.crop_tz(photo.work, work_mask), "image F^Tz"
+
+    def _pnp(self, photo: Photo, mesh: dict, joints, tz_prior: float | None):
+        """The camera of the lifted 3D joints and the 2D joints (:mod:`blade.camera.pnp`), with
+        the layout's Tz and :func:`lens_prior` as priors; None without a lifter's body."""
+        if self.lifter is None or joints is None:
+            return None
+        height, width = photo.work.shape[:2]
+        uv, valid = joints[0], joints[1] & self.lifter.input_joints
+        return solve_focal_translation(mesh["joints"], uv, valid, ((width - 1) / 2, (height - 1) / 2),
+                                       tz_prior=tz_prior, prior_weight=PRIOR_WEIGHT,
+                                       f_prior=lens_prior(width, height), f_weight=PRIOR_WEIGHT)
+
+    def _body(self, photo: Photo, joints, tz: float):
+        """(mesh given Tz, where it came from): see the module docstring."""
+        if self.lifter is not None and joints is not None:
+            return self.lifter.predict(joints[0], joints[1], tz), f"lifter on {joints[2]}"
         if self.lifter is not None:
-            height, width = photo.work.shape[:2]
-            uv, valid = landmarks_to_joints(landmarks, (width, height))
-            if (valid & self.lifter.input_joints).sum() >= MIN_JOINTS:
-                return self.lifter.predict(uv, valid, tz), "lifter on MediaPipe joints", (uv, valid)
-            if self.keypoints is not None:
-                uv, valid, _ = self.keypoints.image_joints(photo.work, work_mask)
-                if (valid & self.lifter.input_joints).sum() >= MIN_JOINTS:
-                    return self.lifter.predict(uv, valid, tz), "lifter on heatmap-network joints", (uv, valid)
-            return self.pose_model.predict(photo.work, tz), "image network (no 2D source found the joints)", None
-        return self.pose_model.predict(photo.work, tz), "image network", None
+            return self.pose_model.predict(photo.work, tz), "image network (no 2D source found the joints)"
+        return self.pose_model.predict(photo.work, tz), "image network"
 
     def _work_mask(self, photo: Photo, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
         """The person mask on the work image and MediaPipe's landmarks (None when MediaPipe did
@@ -155,7 +203,7 @@ class Predictor:
                 raise ImageInputError(f"{photo.path}: mask is {mask.shape[1]}x{mask.shape[0]} px but "
                                       f"the photo is {photo.original.shape[1]}x{photo.original.shape[0]} px")
             work = resize_mask(mask, photo.work.shape[:2])
-            if self.lifter is not None:
+            if self.wants_joints:
                 landmarks = self.segmenter(photo.work).landmarks
         else:
             person = self.segmenter(photo.work)
@@ -186,6 +234,12 @@ class Predictor:
             vertices_cam=mesh["vertices"] + solution.T, faces=self.pose_model.body_model.faces,
             mask=resize_mask(work_mask, (height, width)), body_model=self.pose_model.body_model.name,
             seconds=seconds, notes=notes)
+
+
+def lens_prior(width: int, height: int) -> float:
+    """Focal length (px) of a photo of unknown lens: the image diagonal (CLIFF's convention, a
+    53-degree diagonal field of view, about a 43 mm lens on full frame)."""
+    return float(math.hypot(width, height))
 
 
 def _as_photo(image, name: str) -> Photo:

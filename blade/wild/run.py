@@ -37,7 +37,7 @@ in memory; every photo still gets its own overlay)."""
 
 
 def predict_photos(inputs: list[str], out: Path, *, tz=None, pose=None, masks=None,
-                   device: str = "cpu", predictor=None, lifter=None, keypoints=None,
+                   device: str = "cpu", predictor=None, lifter=None, keypoints=None, tz_joints=None,
                    strict: bool = False) -> int:
     """Run the whole command; returns its exit code (0: every photo done, 1: some failed, or with
     ``strict`` some prediction failed a plausibility check, :mod:`blade.wild.checks`; its files
@@ -47,7 +47,8 @@ def predict_photos(inputs: list[str], out: Path, *, tz=None, pose=None, masks=No
     paths = expand_inputs(inputs)
     if not paths:
         raise ImageInputError(f"no JPEG/PNG/WebP images in {', '.join(map(str, inputs))}")
-    predictor = predictor or Predictor(tz=tz, pose=pose, device=device, lifter=lifter, keypoints=keypoints)
+    predictor = predictor or Predictor(tz=tz, pose=pose, device=device, lifter=lifter, keypoints=keypoints,
+                                       tz_joints=tz_joints)
     done, failed, sheet = [], [], []
     for path in tqdm(paths, desc="predict", unit="image", dynamic_ncols=True, disable=len(paths) < 2):
         try:

@@ -17,5 +17,5 @@ data:
   batch_size: 64
   num_workers: 1
   shuffle_buffer: 1024
-  noise: {jitter: 0.06, drop: 0.25, limb_drop: 0.15, outlier: 0.2, outlier_size: 0.3}   # as the heatmap network errs
+  noise: {jitter: 0.06, drop: 0.25, limb_drop: 0.15, outlier: 0.2, outlier_size: 0.3, frame: 0.3}   # as the heatmap network errs, and portraits
 optim: {lr: 1.0e-3, weight_decay: 0.01, warmup_steps: 150, min_lr_ratio: 0.02, grad_clip: 1.0}

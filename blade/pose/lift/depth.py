@@ -15,6 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from pydantic import Field, field_validator
 from torch import nn
@@ -23,6 +24,7 @@ from bedlamcc.config.base import Strict
 from bedlamcc.skeleton import JOINT_NAMES
 from blade.keypoints.joints import SOURCE_JOINTS
 from blade.pose.lift.config import LiftDataConfig, LiftOptimConfig, known_joints
+from blade.pose.lift.joints2d import lifter_input
 from blade.pose.lift.net import LiftTrunk, input_features
 from blade.pose.lift.task import LiftTask
 from blade.training.run_config import RunConfig, load_run_config, validate_run_config
@@ -93,6 +95,13 @@ class TzJointsTask(LiftTask):
 
 TZ_JOINTS = TzJointsTask()
 """The registry's task: configs and models only (training binds a body model and a pool)."""
+
+
+def joints_tz(model: JointsTzNet, uv: np.ndarray, valid: np.ndarray) -> float:
+    """Tz (m) of ``model`` on one person's (22, 2) px joints and (22,) validity."""
+    inputs = lifter_input(uv, np.asarray(valid, bool))
+    with torch.no_grad():
+        return float(model.tz(inputs["joints_2d"][None], inputs["visibility"][None])[0])
 
 
 def load_tz_joints(path: str | Path) -> JointsTzNet:

@@ -34,15 +34,19 @@ class JointNoiseConfig(Strict):
     dropped with a probability drawn in [0, ``drop``]; with probability ``limb_drop`` one whole
     limb (:data:`LIMBS`) dropped; each joint, with a probability drawn in [0, ``outlier``],
     displaced by ``outlier_size`` x the box in a random direction (a joint found on the wrong
-    limb). Drawing each level per example mixes clean and badly detected inputs. The defaults
-    follow the heatmap network's errors on cpu-study-val (median 6 % of the box, 12 % of joints
-    off by more than 20 %, recall 82 %; ``docs/results/lifter.md``)."""
+    limb); with probability ``frame``, a photographer's framing: the joints below a line drawn
+    at U(0.25, 1) of the box's height from its top are dropped (a portrait cut at the chest or
+    the waist at any distance, where the generator's renders are cut only at close range).
+    Drawing each level per example mixes clean and badly detected inputs. The defaults follow
+    the heatmap network's errors on cpu-study-val (median 6 % of the box, 12 % of joints off by
+    more than 20 %, recall 82 %; ``docs/results/lifter.md``); ``frame`` is 0 unless set."""
 
     jitter: float = Field(0.06, ge=0, le=0.5)
     drop: float = Field(0.25, ge=0, le=1)
     limb_drop: float = Field(0.15, ge=0, le=1)
     outlier: float = Field(0.2, ge=0, le=1)
     outlier_size: float = Field(0.3, ge=0, le=2)
+    frame: float = Field(0.0, ge=0, le=1)
 
 
 def joint_box(uv: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -72,6 +76,9 @@ def corrupt(uv: np.ndarray, valid: np.ndarray, cfg: JointNoiseConfig, rng: np.ra
     valid &= rng.random(len(uv)) >= rng.uniform(0.0, cfg.drop)
     if rng.random() < cfg.limb_drop:
         valid[LIMB_INDEX[int(rng.integers(len(LIMB_INDEX)))]] = False
+    if cfg.frame > 0 and rng.random() < cfg.frame and valid.any():
+        top, bottom = uv[valid, 1].min(), uv[valid, 1].max()
+        valid &= uv[:, 1] <= top + rng.uniform(0.25, 1.0) * (bottom - top)
     return uv, valid
 
 
