@@ -131,6 +131,14 @@ def prune_checkpoints(run_dir: str | Path, keep: int) -> None:
         path.unlink()
 
 
+def seed_rngs(seed: int) -> None:
+    """Seed Python's, NumPy's and torch's global generators (what ``rng_state`` captures): a
+    run's checkpoints then hold the same RNG states whether it ran straight or was resumed."""
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    torch.manual_seed(seed)
+
+
 def rng_state() -> dict:
     """State of Python's, NumPy's and torch's (CPU and CUDA) global generators."""
     kind, keys, pos, has_gauss, gauss = np.random.get_state()

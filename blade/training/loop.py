@@ -5,7 +5,14 @@ Run folder ``OUT``: ``config.yaml`` (the resolved config), ``checkpoints/step_*.
 samples/s) and ``tb/`` (TensorBoard, ``train/{column}``). If ``OUT`` already holds a checkpoint
 the run resumes from the newest one: model, optimiser, scheduler, step, RNG states and data
 position are restored, so the next step is the one an uninterrupted run would take (same world
-size and workers). A checkpoint of another task, or a config that differs in anything but
+size and workers) and the run ends in the checkpoint an uninterrupted run writes, every tensor
+bit for bit, RNG states included (same thread count). A run killed at any point (SIGKILL mid
+checkpoint write included) loses only the steps since its last checkpoint: checkpoints,
+``config.yaml`` and the rewritten ``metrics.csv`` are written atomically, the hidden temporary
+of a killed writer is swept at the next start, and ``metrics.csv`` then holds each step's row
+once. The dataloader's workers keep their temp folders in the run's scratch folder
+(:mod:`bedlamcc.scratch`: removed at the end, or by the next run after a kill). A checkpoint
+of another task, or a config that differs in anything but
 :data:`blade.training.run_config.RESUMABLE_KEYS`, is refused. Multi-GPU: ``torchrun --nproc-per-node N
 -m blade.cli train-...``; DDP starts only when WORLD_SIZE > 1, each rank reads its own shards.
 The optimiser is AdamW over the task's parameter groups; the learning rate of every group
@@ -14,13 +21,16 @@ follows a linear warm-up then a cosine decay to ``optim.min_lr_ratio`` × its pe
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
+import tempfile
 import time
 import warnings
-from contextlib import nullcontext
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Iterator
 
 import torch
 import torch.distributed as dist
@@ -28,13 +38,16 @@ import yaml
 from torch import nn
 from tqdm import tqdm
 
+from bedlamcc.atomic import atomic_write_bytes, sweep_stale
 from bedlamcc.config.dataset import ConfigError, config_diff
 from bedlamcc.config.presets import SPLITS
 from bedlamcc.errors import DatasetError
 from bedlamcc.folders import ensure_folder
+from bedlamcc.scratch import TEMP_VARIABLES, run_scratch
 from blade.data.sources import SampleSource
 from blade.data.stream import make_loader
 from blade.training.checkpoint import (
+    CHECKPOINT_DIR,
     FORMAT_VERSION,
     checkpoint_path,
     latest_checkpoint,
@@ -42,6 +55,7 @@ from blade.training.checkpoint import (
     prune_checkpoints,
     rng_state,
     save_checkpoint,
+    seed_rngs,
     set_rng_state,
 )
 from blade.training.devices import pick_device
@@ -96,21 +110,34 @@ def metric_fields(task: Task, optimizer: torch.optim.Optimizer) -> list[str]:
 
 class MetricsLog:
     """``metrics.csv`` and TensorBoard scalars of the main process; on resume, rows after the
-    resumed step (written after the last checkpoint) are dropped."""
+    resumed step (written after the last checkpoint) are dropped, and so is a row a killed
+    process left torn; the file is rewritten atomically (a kill then loses no row)."""
 
     def __init__(self, run_dir: Path, start_step: int, fields: list[str]):
         from torch.utils.tensorboard import SummaryWriter
 
         self.path, self.fields = run_dir / "metrics.csv", fields
-        kept = []
-        if self.path.is_file():
-            with open(self.path, newline="") as handle:
-                kept = [row for row in csv.DictReader(handle) if int(row["step"]) <= start_step]
-        with open(self.path, "w", newline="") as handle:
-            writer = self._writer(handle)
-            writer.writeheader()
-            writer.writerows(kept)
+        text = io.StringIO()
+        writer = self._writer(text)
+        writer.writeheader()
+        writer.writerows(self._kept_rows(start_step))
+        atomic_write_bytes(self.path, text.getvalue().encode())
         self.tensorboard = SummaryWriter(str(run_dir / "tb"), purge_step=start_step + 1)
+
+    def _kept_rows(self, start_step: int) -> list[dict]:
+        """The complete rows of steps 1..start_step already in the file, each step once."""
+        if start_step == 0 or not self.path.is_file():
+            return []
+        with open(self.path, newline="") as handle:
+            text = handle.read()
+        if not text.endswith("\n"):  # a kill mid-row: drop the torn line
+            text = text[:text.rfind("\n") + 1]
+        rows: dict[int, dict] = {}
+        for row in csv.DictReader(io.StringIO(text, newline="")):
+            step = row.get("step") or ""
+            if step.isdigit() and 0 < int(step) <= start_step and None not in row.values():
+                rows[int(step)] = row
+        return [rows[step] for step in sorted(rows)]
 
     def _writer(self, handle) -> csv.DictWriter:
         return csv.DictWriter(handle, self.fields, restval="", extrasaction="ignore")
@@ -172,14 +199,14 @@ def _restore(path: Path, task: Task, model: nn.Module, cfg: RunConfig, job: Dist
     return state
 
 
-def _resume_optimisation(state: dict | None, optimizer, scheduler, job: Distributed) -> int:
-    """Restore optimiser, scheduler and this rank's RNG from ``state``; returns the step to start at."""
+def _resume_optimisation(state: dict | None, optimizer, scheduler, job: Distributed) -> tuple[int, dict | None]:
+    """Restore optimiser and scheduler from ``state``; returns the step to start at and this
+    rank's RNG state (for ``set_rng_state`` once everything that draws at start-up has drawn)."""
     if state is None:
-        return 0
+        return 0, None
     optimizer.load_state_dict(state["optimizer"])
     scheduler.load_state_dict(state["scheduler"])
-    set_rng_state(state["rng"][min(job.rank, len(state["rng"]) - 1)])
-    return state["step"]
+    return state["step"], state["rng"][min(job.rank, len(state["rng"]) - 1)]
 
 
 def _save(run_dir: Path, step: int, task: Task, model: nn.Module, optimizer, scheduler, cfg: RunConfig,
@@ -227,6 +254,35 @@ def _autocast(cfg: RunConfig, job: Distributed):
     return nullcontext()
 
 
+# A dataloader worker passes tensors through a socket at TEMP/pymp-XXXXXXXX/listener-XXXXXXXX
+# (multiprocessing); an AF_UNIX path longer than this fails in the worker and the loader waits forever.
+_SOCKET_TAIL = len("/pymp-XXXXXXXX/listener-XXXXXXXX")
+_SOCKET_PATH_MAX = 107
+
+
+@contextmanager
+def _temp_folder(folder: Path) -> Iterator[None]:
+    """``folder`` as the temp folder (TMPDIR, TMP, TEMP, ``tempfile.tempdir``) of the processes
+    started in the block, forked or spawned: the dataloader's workers, whose multiprocessing
+    ``pymp-*`` folders a SIGKILL would otherwise leave in TMPDIR; restored afterwards. Nothing
+    changes where their sockets would not fit in ``folder`` (a deep TMPDIR, a long host name)."""
+    if len(os.fsencode(folder)) + _SOCKET_TAIL > _SOCKET_PATH_MAX:
+        yield
+        return
+    saved, saved_tempdir = {name: os.environ.get(name) for name in TEMP_VARIABLES}, tempfile.tempdir
+    os.environ.update(dict.fromkeys(TEMP_VARIABLES, str(folder)))
+    tempfile.tempdir = str(folder)
+    try:
+        yield
+    finally:
+        tempfile.tempdir = saved_tempdir
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
 def source_splits(source: SampleSource) -> dict[str, int]:
     """Samples per split of ``source`` (for messages)."""
     return {split: source.count(split) for split in SPLITS}
@@ -243,56 +299,68 @@ def train(task: Task, cfg: RunConfig, source: SampleSource, out_dir: str | Path)
                            f"(data.train_split; the data has {source_splits(source)})")
     run_dir = ensure_folder(out_dir, "--out")
     job = init_distributed(cfg.device)
+    if job.is_main:  # what a killed run was writing (a checkpoint, metrics.csv): never a resume point
+        for folder in (run_dir, run_dir / CHECKPOINT_DIR):
+            sweep_stale(folder)
     resume_from = latest_checkpoint(run_dir)
-    torch.manual_seed(cfg.seed + job.rank)
+    seed_rngs(cfg.seed + job.rank)
     model = task.build_model(cfg, load_weights=resume_from is None)
     state = _restore(resume_from, task, model, cfg, job) if resume_from else None
     model.to(job.device)
     optimizer = build_optimizer(task.param_groups(model, cfg.optim), cfg.optim)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: lr_factor(s, cfg.steps, cfg.optim))
-    step = start_step = _resume_optimisation(state, optimizer, scheduler, job)
+    step, saved_rng = _resume_optimisation(state, optimizer, scheduler, job)
+    start_step = step
     del state
     if job.is_main:
-        (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.model_dump(), sort_keys=False))
+        atomic_write_bytes(run_dir / "config.yaml", yaml.safe_dump(cfg.model_dump(), sort_keys=False).encode())
     stream = task.make_stream(source, cfg.data.train_split, cfg, train=True, seed=cfg.seed, rank=job.rank,
                               world_size=job.world_size, start_batch=step)
-    batches = iter(make_loader(stream, cfg.data.num_workers, pin_memory=job.device.type == "cuda"))
-    net = _wrap(model, job)
-    log = MetricsLog(run_dir, step, metric_fields(task, optimizer)) if job.is_main else None
-    autocast = _autocast(cfg, job)
-    bar = tqdm(total=cfg.steps, initial=step, desc=f"train {task.name} ({cfg.name})", unit="step",
-               disable=not job.is_main, dynamic_ncols=True)
-    path, loss_value, tick, tick_step = resume_from, None, time.perf_counter(), step
-    while step < cfg.steps:
-        batch = next(batches)
-        net.train()
-        with autocast:
-            loss, parts = task.step(net, batch, job.device)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        if cfg.optim.grad_clip is not None:
-            nn.utils.clip_grad_norm_(model.parameters(), cfg.optim.grad_clip)
-        optimizer.step()
-        lrs = {f"lr_{g['name']}": g["lr"] for g in optimizer.param_groups}  # this step's, before the schedule moves
-        scheduler.step()
-        step += 1
-        bar.update(1)
-        if step % cfg.log_every == 0 or step == cfg.steps:
-            # the only host sync of a step: one all-reduce every log_every steps (every rank joins)
-            means = _mean_over_ranks({"loss": loss, **parts}, job)
-            loss_value = means.pop("loss")
-            parts = means
-            bar.set_postfix(loss=f"{loss_value:.4f}")
-            if log is not None:
-                now = time.perf_counter()
-                rate = (step - tick_step) * cfg.data.batch_size * job.world_size / max(now - tick, 1e-9)
-                log.log({"step": step, "loss": loss_value, **parts, **lrs, "samples_per_s": rate})
-                tick, tick_step = now, step
-        if step % cfg.checkpoint_every == 0 or step == cfg.steps:
-            path = _save(run_dir, step, task, model, optimizer, scheduler, cfg, job)
-    bar.close()
-    if log is not None:
-        log.close()
+    with run_scratch() as scratch:  # removed when the run ends; after a SIGKILL, by the next run
+        with _temp_folder(scratch):  # the loader's worker processes start here
+            batches = iter(make_loader(stream, cfg.data.num_workers, pin_memory=job.device.type == "cuda"))
+        if saved_rng is not None:
+            # after the loader's iterator: it draws its workers' base seed from the global torch RNG,
+            # which the uninterrupted run did before its first step, not after the checkpoint
+            set_rng_state(saved_rng)
+        net = _wrap(model, job)
+        log = MetricsLog(run_dir, step, metric_fields(task, optimizer)) if job.is_main else None
+        autocast = _autocast(cfg, job)
+        bar = tqdm(total=cfg.steps, initial=step, desc=f"train {task.name} ({cfg.name})", unit="step",
+                   disable=not job.is_main, dynamic_ncols=True)
+        path, loss_value, tick, tick_step = resume_from, None, time.perf_counter(), step
+        while step < cfg.steps:
+            batch = next(batches)
+            net.train()
+            with autocast:
+                loss, parts = task.step(net, batch, job.device)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            if cfg.optim.grad_clip is not None:
+                nn.utils.clip_grad_norm_(model.parameters(), cfg.optim.grad_clip)
+            optimizer.step()
+            # this step's lr, before the schedule moves
+            lrs = {f"lr_{g['name']}": g["lr"] for g in optimizer.param_groups}
+            scheduler.step()
+            step += 1
+            bar.update(1)
+            if step % cfg.log_every == 0 or step == cfg.steps:
+                # the only host sync of a step: one all-reduce every log_every steps (every rank joins)
+                means = _mean_over_ranks({"loss": loss, **parts}, job)
+                loss_value = means.pop("loss")
+                parts = means
+                bar.set_postfix(loss=f"{loss_value:.4f}")
+                if log is not None:
+                    now = time.perf_counter()
+                    rate = (step - tick_step) * cfg.data.batch_size * job.world_size / max(now - tick, 1e-9)
+                    log.log({"step": step, "loss": loss_value, **parts, **lrs, "samples_per_s": rate})
+                    tick, tick_step = now, step
+            if step % cfg.checkpoint_every == 0 or step == cfg.steps:
+                path = _save(run_dir, step, task, model, optimizer, scheduler, cfg, job)
+        del batches  # its workers end before their temp folder goes
+        bar.close()
+        if log is not None:
+            log.close()
     summary = TrainSummary(task.name, run_dir, start_step, step, time.perf_counter() - started, loss_value, path)
     if job.is_main:
         print(summary.text(), flush=True)
