@@ -9,6 +9,7 @@ Anything else is a bug and keeps its traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
 
@@ -75,8 +76,16 @@ def fraction(text: str) -> float:
     return value
 
 
+def keep_caches_out_of_tmp() -> None:
+    """torch makes its compiler cache folder ``$TMPDIR/torchinductor_USER`` when it is imported
+    (transformers imports it): point it at ``~/.cache/torchinductor`` instead, unless the user
+    chose (``TORCHINDUCTOR_CACHE_DIR``), so that a killed run leaves nothing in TMPDIR."""
+    os.environ.setdefault("TORCHINDUCTOR_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "torchinductor"))
+
+
 def run_command(args: argparse.Namespace, prog: str) -> int:
     """Run ``args.func(args)``; a BedlamError becomes one line on stderr and its exit code."""
+    keep_caches_out_of_tmp()
     try:
         return int(args.func(args) or 0)
     except BedlamError as error:

@@ -210,7 +210,7 @@ def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
     assert process.returncode == 130 and "Traceback" not in err, err
     assert len(lines) == 1 and lines[0].startswith("bedlamcc generate: error: interrupted: "), err
     assert "shard(s) complete" in lines[0] and "run the same command again to resume" in lines[0]
-    assert sorted(os.listdir(tmp)) in ([], ["torchinductor_root"])  # torch's cache, not a leftover
+    assert os.listdir(tmp) == []  # torch's compiler cache too is kept out of TMPDIR
     assert not any(p.exists() for p in stale)
     assert not [p for p in (out / "shards").iterdir() if p.name.startswith(".")], "partials of the killed workers"
 
@@ -219,7 +219,7 @@ def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
     stdout, err = resumed.communicate(timeout=600)
     assert resumed.returncode == 0, err
     assert f"({len(done)} already complete)" in stdout and "manifest:" in stdout
-    assert sorted(os.listdir(tmp)) in ([], ["torchinductor_root"])
+    assert os.listdir(tmp) == []
 
 
 @pytest.mark.render

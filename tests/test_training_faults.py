@@ -4,9 +4,9 @@ the checkpoint an uninterrupted run at the same thread count writes (every tenso
 optimiser, scheduler and RNG states included), with each step's ``metrics.csv`` row once; no
 checkpoint is ever left half written, the killed writer's temporary is swept, and TMPDIR ends
 as clean as an uninterrupted run leaves it (the dataloader workers' ``pymp-*`` folders live in
-the run's scratch folder, which the next run sweeps). What remains is torch's empty per-user
-cache folder ``torchinductor_USER``: importing transformers' model modules imports
-``torch._dynamo``, which makes it, in every run, killed or not.
+the run's scratch folder, which the next run sweeps) and torch's compiler cache folder, which
+importing transformers makes in every run, is kept out of TMPDIR by both CLIs
+(``bedlamcc.cli_base.keep_caches_out_of_tmp``): TMPDIR ends empty.
 
 The real-process tests start the CLI in subprocesses (one intra-op thread each, their own
 TMPDIR) on small on-disk datasets written without Blender; most of their time is the ~6 s
@@ -212,7 +212,8 @@ def _kill_twice_and_resume(command: str, config: str, task: str, data: Path, tmp
 def _kill_and_compare(argv, task: str, tmp: Path, tmp_path: Path) -> None:
     seed = random.randrange(1 << 30)
     rng = random.Random(seed)
-    after, delay = rng.randint(STALL_AT + 1, STEPS - 4), rng.uniform(0, 0.05)
+    # six steps or more left after the kill point, so that no run is fast enough to finish first
+    after, delay = rng.randint(STALL_AT + 1, STEPS - 6), rng.uniform(0, 0.02)
     note = f"(seed {seed}: killed {delay * 1000:.0f} ms after checkpoint {after})"
     run, mark = tmp_path / "killed", tmp_path / "stalled"
     straight = _start(argv(tmp_path / "straight"), tmp)
@@ -263,9 +264,8 @@ def _kill_and_compare(argv, task: str, tmp: Path, tmp_path: Path) -> None:
         row.pop("samples_per_s")
     assert logged == expected, note
     # nothing of the killed runs (their scratch folders were swept by the next run, their dataloader
-    # workers' pymp-* folders inside them); only torch's per-user compile cache, made empty on import
-    left = os.listdir(tmp)
-    assert all(name.startswith("torchinductor_") and not os.listdir(tmp / name) for name in left), left
+    # workers' pymp-* folders inside them), nor torch's compiler cache (kept in ~/.cache)
+    assert os.listdir(tmp) == []
 
 
 # --- real processes -----------------------------------------------------------------------------
