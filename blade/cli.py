@@ -378,15 +378,15 @@ def add_evaluate_args(parser: argparse.ArgumentParser) -> None:
     _add_data(parser)
     _add_split(parser)
     parser.add_argument("--tz", default=None, metavar="SOURCE",
-                        help="F^Tz checkpoint | gt | noisy:S (relative noise on the GT Tz) "
-                             "(default: the shipped F^Tz)")
+                        help="F^Tz checkpoint | a train-tz-joints checkpoint (Tz from the --joints 2D joints) | "
+                             "gt | noisy:S (relative noise on the GT Tz) (default: the shipped F^Tz)")
     parser.add_argument("--pose", default=None, metavar="SOURCE",
                         help="F^pose checkpoint (image network: control or finetuned; or a lifter) | gt "
                              "(the label mesh) (default: the shipped F^pose)")
     parser.add_argument("--base-pose", default=None, metavar="FILE",
                         help="the unconditioned base F^pose, for its own row (default: no such row)")
     parser.add_argument("--joints", default="gt", metavar="SOURCE",
-                        help="2D joints a lifter --pose / --base-pose is given: gt | mediapipe | a "
+                        help="2D joints a lifter --pose / --base-pose and a joints' --tz are given: gt | mediapipe | a "
                              "heatmap-network checkpoint (default: gt; image networks ignore it)")
     parser.add_argument("--out", required=True, metavar="REPORT",
                         help="report folder (table.md, results.json, summary.csv, plots, index.html); "
@@ -421,14 +421,19 @@ def add_predict_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("inputs", nargs="+", metavar="IMAGE_OR_FOLDER", help="JPEG/PNG/WebP photos or folders of them")
     parser.add_argument("--tz", default=None, metavar="FILE", help="F^Tz checkpoint (default: the shipped model)")
     parser.add_argument("--pose", default=None, metavar="FILE", help="F^pose checkpoint (default: the shipped model)")
-    parser.add_argument("--lifter", default=None, metavar="FILE",
+    parser.add_argument("--lifter", default="default", metavar="FILE|none",
                         help="a lifter checkpoint (train-lifter): the body from 2D joints, MediaPipe's or "
-                             "--keypoints', falling back to --pose where neither finds the joints (default: none)")
-    parser.add_argument("--keypoints", default=None, metavar="FILE",
-                        help="a heatmap-network checkpoint (train-keypoints): 2D joints where MediaPipe finds none")
-    parser.add_argument("--tz-joints", default=None, metavar="FILE",
+                             "--keypoints', falling back to --pose where neither finds the joints; none: the image "
+                             "network always (default: the shipped lifter)")
+    parser.add_argument("--keypoints", default="default", metavar="FILE|none",
+                        help="a heatmap-network checkpoint (train-keypoints): 2D joints where MediaPipe finds none "
+                             "(default: the shipped one)")
+    parser.add_argument("--tz-joints", default="default", metavar="FILE|none",
                         help="a train-tz-joints checkpoint: Tz from the 2D joints' layout where a 2D source finds "
-                             "them, else --tz on the image (default: none)")
+                             "them, else --tz on the image (default: the shipped one)")
+    parser.add_argument("--camera", default="auto", choices=("auto", "silhouette"),
+                        help="auto: the PnP camera of the lifted joints where there are a lifter and 2D joints, "
+                             "else the silhouette solver; silhouette: always the silhouette solver")
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for NAME.json, NAME.ply, NAME_overlay.png")
     parser.add_argument("--strict", action="store_true",
                         help="exit 1 when a prediction fails a plausibility check (mesh behind the camera, "
@@ -445,7 +450,7 @@ def run_predict(args: argparse.Namespace) -> int:
 
     return predict_photos(args.inputs, Path(args.out), tz=args.tz, pose=args.pose, masks=args.mask,
                           device=args.device, lifter=args.lifter, keypoints=args.keypoints,
-                          tz_joints=args.tz_joints, strict=args.strict)
+                          tz_joints=args.tz_joints, camera=args.camera, strict=args.strict)
 
 
 # --- export ------------------------------------------------------------------------------------

@@ -62,3 +62,21 @@ def test_eval_tz_depth_rows_name_a_bad_joints_source(tiny_models, tiny_dataset, 
                        "--joints-tz", str(tiny_models["tz_joints"]), "--joints", "nowhere.pt", "--out", str(tmp_path)])
     err = capsys.readouterr().err
     assert code == 2 and "Traceback" not in err and "--joints 'nowhere.pt'" in err
+
+
+def test_blade_evaluate_takes_its_tz_from_the_joints_layout(tiny_dataset, tiny_models, tmp_path):
+    """``--tz`` a tzjoints checkpoint: each sample's Tz is that network's on the --joints 2D joints."""
+    from blade.data.sources import ShardSource
+    from blade.pose.lift.depth import joints_tz
+    from blade.wild.landmarks import label_joints
+
+    out = tmp_path / "e2e"
+    assert blade_main(["evaluate", "--data", str(tiny_dataset), "--split", "test", "--tz", str(tiny_models["tz_joints"]),
+                       "--pose", str(tiny_models["lifter_base"]), "--joints", "gt", "--out", str(out),
+                       "--limit", "1"]) == 0
+    source = ShardSource(tiny_dataset)
+    sample = source.decode(next(iter(source.records(source.units("test")[0]))))
+    expected = joints_tz(load_tz_joints(tiny_models["tz_joints"]), *label_joints(sample))
+    row = json.loads((out / "results.jsonl").read_text().splitlines()[0])["rows"][0]
+    assert row["key"] == sample["key"] and row["tz_input"] == pytest.approx(expected, rel=1e-6)
+    assert f"Tz from `{tiny_models['tz_joints']}`" in (out / "table.md").read_text()

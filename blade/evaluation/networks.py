@@ -1,6 +1,7 @@
 """F^Tz and F^pose as the evaluation sees them: Tz and pelvis-relative meshes for decoded samples.
 
-Sources: ``--tz`` is a Tz source (:mod:`blade.tz.source`: a F^Tz checkpoint, ``gt`` or ``noisy:S``);
+Sources: ``--tz`` is a Tz source (:mod:`blade.tz.source`: a F^Tz checkpoint, ``gt`` or ``noisy:S``;
+or a ``tzjoints`` checkpoint, Tz from the layout of the ``--joints`` 2D joints);
 ``--pose`` a F^pose checkpoint (control or finetuned, run by :mod:`blade.pose.inference`; or a
 lifter, :mod:`blade.pose.lift.inference`, given the 2D joints of ``--joints``) or ``gt``;
 ``--base-pose`` optionally the unconditioned base network (image or lifter); ``--mask`` the person mask
@@ -20,6 +21,7 @@ from bedlamcc.errors import ConfigError
 from blade.metrics import mask_iou_percent
 from blade.pose.inference import load_pose_model
 from blade.pose.lift.data import per_sample
+from blade.pose.lift.depth import joints_tz, load_tz_joints
 from blade.pose.lift.inference import load_lifter_model
 from blade.training.checkpoint import load_checkpoint
 from blade.training.devices import pick_device
@@ -45,9 +47,10 @@ class Networks:
                  mask: str = "gt", joints: str = "gt"):
         self.device = pick_device(device)
         self.tz_source = parse_tz_source(tz)
-        self.resolve_tz = tz_resolver(self.tz_source)
         self.pose = self.base = None
         self._joints_spec, self._joints_from = joints, None
+        self.resolve_tz = self._joints_tz(self.tz_source.path) if _is_tz_joints(self.tz_source) else \
+            tz_resolver(self.tz_source)
         if pose != "gt":
             self.pose = self._mesh_model(_existing(pose, "--pose"), body_model)
         if base_pose is not None:
@@ -95,6 +98,17 @@ class Networks:
         meshes = self._timed(lambda: [model(s, float(tz[i])) for i, s in enumerate(samples)])
         return [(mesh["vertices"], mesh["joints"]) for mesh in meshes]
 
+    def _joints_tz(self, path: Path):
+        """``resolve(sample, mask) -> Tz`` of a ``tzjoints`` checkpoint on the ``--joints`` 2D joints."""
+        model = load_tz_joints(path)
+        return lambda sample, mask=None: joints_tz(model, *self.joints_of(sample))
+
+    def joints_of(self, sample: dict) -> tuple[np.ndarray, np.ndarray]:
+        """The ``--joints`` source's (uv, valid) of a sample, computed once per sample."""
+        if self._joints_from is None:
+            self._joints_from = per_sample(joint_source(self._joints_spec))
+        return self._joints_from(sample)
+
     def _mesh_model(self, path: Path, body_model):
         """``predict(sample, tz) -> mesh dict`` of an image F^pose or a lifter checkpoint (the
         lifter given the 2D joints of ``--joints``, computed once per sample for every row)."""
@@ -102,15 +116,18 @@ class Networks:
             model = load_pose_model(path, self.device, body_model)
             return lambda sample, tz: model.predict(sample["rgb"], tz)
         lifter = load_lifter_model(path, body_model)
-        if self._joints_from is None:
-            self._joints_from = per_sample(joint_source(self._joints_spec))
-        return lambda sample, tz: lifter.predict(*self._joints_from(sample), tz)
+        return lambda sample, tz: lifter.predict(*self.joints_of(sample), tz)
 
     def _timed(self, run):
         start = time.perf_counter()
         result = run()
         self.seconds += time.perf_counter() - start
         return result
+
+
+def _is_tz_joints(source) -> bool:
+    """Whether a Tz source is a checkpoint of Tz from the joints (task ``tzjoints``)."""
+    return source.kind == "checkpoint" and load_checkpoint(source.path)["task"] == "tzjoints"
 
 
 def _existing(text: str, option: str) -> Path:
