@@ -15,6 +15,8 @@ from tests.helpers import requires_bpy
 
 MAX_BYTES = 5_000_000
 TASKS = ("tz", "pose")
+JOINT_MODELS = {"lifter": "lifter", "tzjoints": "tzjoints", "keypoints": "keypoints"}
+"""The shipped models of the 2D-joint path: file stem -> task."""
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -27,6 +29,18 @@ def test_each_default_is_small_and_says_where_it_came_from(task):
     assert record["training_data"]["name"].startswith("bedlamcc-") and record["training_data"]["seed"] is not None
     assert record["code_version"] and record["reference"]["samples"]
     assert (DEFAULT_DIR / "PROVENANCE.md").read_text().count(f"{task}.pt") >= 1
+
+
+@pytest.mark.parametrize("name", JOINT_MODELS)
+def test_each_joint_model_is_small_loads_and_says_where_it_came_from(name):
+    from blade.training.checkpoint import load_checkpoint
+
+    path = DEFAULT_DIR / f"{name}.pt"
+    assert path.is_file() and path.stat().st_size <= MAX_BYTES
+    record = read_provenance(path)
+    assert record["task"] == JOINT_MODELS[name] and load_checkpoint(path, JOINT_MODELS[name])["step"] > 0
+    assert record["command"].startswith("blade train-") and record["reports"]
+    assert f"`{name}.pt`" in (DEFAULT_DIR / "PROVENANCE.md").read_text()
 
 
 def _test_report(task: str) -> dict:
@@ -86,15 +100,28 @@ def test_the_defaults_still_predict_what_they_recorded(reference_renders, task):
 
 @pytest.mark.render
 @requires_bpy
-def test_the_astronaut_gets_a_plausible_depth_and_a_fitting_silhouette():
+def test_the_astronaut_is_about_a_metre_away_through_an_ordinary_lens_and_the_mesh_lands_on_her_joints():
+    """#29's photo goals with the shipped models: Tz 0.6-1.5 m, a horizontal field of view of
+    30-75 degrees, no vertex behind the camera, and >= 80 % of MediaPipe's landmarks within 10 %
+    of the person box of the projected mesh joints."""
     skimage_data = pytest.importorskip("skimage.data")
     pytest.importorskip("mediapipe")
     from blade import Predictor
+    from blade.wild.landmarks import landmarks_to_joints
+    from blade.wild.person_mask import MediaPipeSegmenter
 
-    result = Predictor().predict(skimage_data.astronaut(), name="astronaut")
-    assert 0.3 <= result.tz <= 3.0, result.tz
-    assert result.mask_iou_percent >= 80, result.mask_iou_percent
-    assert np.isfinite(result.vertices_cam).all() and result.f_px > 0
+    photo = skimage_data.astronaut()
+    result = Predictor().predict(photo, name="astronaut")
+    fov = np.degrees(2 * np.arctan(result.image_size[0] / (2 * result.f_px)))
+    assert 0.6 <= result.tz <= 1.5 and 30 <= fov <= 75, (result.tz, fov)
+    assert (result.vertices_cam[:, 2] > 0).all() and result.pose_source == "lifter on MediaPipe joints"
+    person = MediaPipeSegmenter()(photo)
+    uv, valid = landmarks_to_joints(person.landmarks, photo.shape[1::-1])
+    rows, cols = np.flatnonzero(person.mask.any(1)), np.flatnonzero(person.mask.any(0))
+    side = max(rows[-1] - rows[0] + 1, cols[-1] - cols[0] + 1)
+    miss = np.linalg.norm(result.joints_2d[valid] - uv[valid], axis=1) / side
+    assert valid.sum() >= 5 and (miss <= 0.10).mean() >= 0.8, miss
+    assert result.mask_iou_percent >= 65, result.mask_iou_percent
     json.dumps(result.to_json())
 
 

@@ -127,7 +127,7 @@ def test_the_lifter_takes_mediapipe_joints_and_says_so(capsys, photos, tiny_mode
     result = json.loads((out / "astronaut_large.json").read_text())
     assert result["pose_source"] == "lifter on MediaPipe joints"
     assert np.array(result["rotations"]).shape == (22, 3, 3) and result["T"][2] > 0
-    code, _ = run_predict(capsys, photos / "astronaut_large.png", *common, "--out", tmp_path / "plain")
+    code, _ = run_predict(capsys, photos / "astronaut_large.png", *common, "--lifter", "none", "--out", tmp_path / "plain")
     assert json.loads((tmp_path / "plain" / "astronaut_large.json").read_text())["pose_source"] == "image network"
 
 
@@ -135,7 +135,7 @@ def test_checks_are_in_the_json_a_summary_line_is_printed_and_strict_fails_on_th
                                                                                   tmp_path):
     out = tmp_path / "out"
     code, captured = run_predict(capsys, photos / "astronaut_large.png", "--tz", tiny_models["tz"], "--pose",
-                                 tiny_models["pose"], "--out", out, "--strict")
+                                 tiny_models["pose"], "--lifter", "none", "--out", out, "--strict")
     result = json.loads((out / "astronaut_large.json").read_text())
     names = [c["name"] for c in result["checks"]]
     assert names[:3] == ["mesh_in_front", "field_of_view", "tz_in_range"]

@@ -1,5 +1,5 @@
-"""Write ``blade/models/default/PROVENANCE.md`` from the ``tz.pt.json`` / ``pose.pt.json``
-records that ``blade export`` left beside the shipped default models.
+"""Write ``blade/models/default/PROVENANCE.md`` from the ``NAME.pt.json`` records that
+``blade export`` left beside the shipped default models.
 
     .venv/bin/python tools/write_provenance.py [--folder blade/models/default]
 """
@@ -14,19 +14,34 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from blade.report import markdown_table  # noqa: E402
 
-METRICS = {"tz": ("E_Tz", "E_1/Tz"), "pose": ("MPJPE", "PA-MPJPE", "PVE")}
-UNITS = {"E_Tz": "m", "E_1/Tz": "1/m", "MPJPE": "mm", "PA-MPJPE": "mm", "PVE": "mm"}
+METRICS = {"tz": ("E_Tz", "E_1/Tz"), "pose": ("MPJPE", "PA-MPJPE", "PVE"), "tzjoints": ("E_1/Tz", "E_Tz"),
+           "lifter": ("MPJPE", "PA-MPJPE", "PVE"), "keypoints": ("PCK@10", "found_person", "error_box")}
+MODELS = ("tz.pt", "pose.pt", "lifter.pt", "tzjoints.pt", "keypoints.pt")
+"""The shipped files, in the page's order (those present)."""
+UNITS = {"E_Tz": "m", "E_1/Tz": "1/m", "MPJPE": "mm", "PA-MPJPE": "mm", "PVE": "mm", "PCK@10": "%",
+         "found_person": "%", "error_box": "% of the box"}
 
 HEADER = """# The shipped default models
 
 `blade predict`, `blade.Predictor()` and `make demo`'s evaluation use these when no `--tz` /
-`--pose` is given. **They are demonstrations**: small networks trained from scratch on two CPU
-cores on this project's own synthetic 128 px renders (the CPU presets), not the paper's
-accuracy, which needs a pretrained backbone, the paper's 2 million images and GPUs. Replace
-them with your own checkpoints (`--tz`, `--pose`); reproduce them with the commands below.
+`--pose` / `--lifter` / `--tz-joints` / `--keypoints` is given. On a photo, `blade predict` takes
+the 2D joints from MediaPipe (else `keypoints.pt`), Tz from their layout (`tzjoints.pt`), the
+body from them (`lifter.pt`) and the camera from perspective-n-point; `tz.pt` and `pose.pt` are
+the image networks, used where no 2D joints are found. **They are demonstrations**: small
+networks trained from scratch on two CPU cores on this project's own synthetic 128 px renders
+or drawn bodies (the CPU presets), not the paper's accuracy, which needs a pretrained backbone,
+the paper's 2 million images and GPUs. Replace them with your own checkpoints; reproduce them
+with the commands below.
 This page is written by `tools/write_provenance.py` from the `*.pt.json` records that
 `blade export` wrote beside each file.
 """
+
+
+def stat(value, which: str):
+    """``value[which]`` of a {mean, median} entry; a plain number is its own mean (no median)."""
+    if isinstance(value, dict):
+        return value[which]
+    return value if which == "mean" else None
 
 
 def section(record: dict, name: str) -> str:
@@ -34,9 +49,10 @@ def section(record: dict, name: str) -> str:
     lines = [f"## `{name}` ({record['task']}, step {record['step']}, {record['precision']}, "
              f"{record['file_bytes'] / 1e6:.2f} MB)\n",
              f"- trained with: `{record.get('command', '?')}`",
-             f"- training data: `{data.get('name')}`, seed {data.get('seed')}, "
-             f"{data.get('num_samples')} samples (splits {data.get('splits')}), rendered by bedlamcc "
-             f"{data.get('code_version')}",
+             (f"- training data: `{data.get('name')}`, seed {data.get('seed')}, "
+              f"{data.get('num_samples')} samples (splits {data.get('splits')}), rendered by bedlamcc "
+              f"{data.get('code_version')}" if data else
+              "- training data: bodies and cameras drawn from the generator config's samplers (no renders)"),
              f"- exported from `{record['source_checkpoint']}` (sha256 `{record['source_sha256'][:16]}…`) "
              f"by code version `{record['code_version']}`"]
     reference = record.get("reference")
@@ -47,12 +63,15 @@ def section(record: dict, name: str) -> str:
     lines.append("")
     for title, report in record.get("reports", {}).items():
         metrics = METRICS[record["task"]]
-        rows = [[who] + [report[key]["all"][m]["mean"] for m in metrics] + [report[key]["all"][m]["median"]
-                                                                            for m in metrics]
-                for who, key in (("model", "model"), ("constant baseline", "constant"))]
+        tables = report["rows"] if "rows" in report else {"model": report["model"],
+                                                           "constant baseline": report["constant"]}
+        rows = [[who] + [stat(table["all"][m], "mean") for m in metrics] + [stat(table["all"][m], "median")
+                                                                           for m in metrics]
+                for who, table in tables.items()]
         header = ["", *(f"{m} mean ({UNITS[m]})" for m in metrics), *(f"{m} median" for m in metrics)]
         lines += [f"Split `{report.get('split')}` ({report.get('num_samples', '?')} samples), `{title}`"
-                  + (f", Tz given: `{report['tz_source']}`" if "tz_source" in report else "") + ":\n",
+                  + (f", Tz given: `{report['tz_source']}`" if "tz_source" in report else "")
+                  + (f", 2D joints: `{report['joints']}`" if "joints" in report else "") + ":\n",
                   markdown_table(header, rows)]
     return "\n".join(lines)
 
@@ -62,7 +81,7 @@ def main(argv=None) -> None:
     parser.add_argument("--folder", type=Path, default=Path("blade/models/default"))
     args = parser.parse_args(argv)
     parts = [HEADER]
-    for name in ("tz.pt", "pose.pt"):
+    for name in (m for m in MODELS if (args.folder / f"{m}.json").is_file()):
         record = json.loads((args.folder / f"{name}.json").read_text())
         parts.append(section(record, name))
     (args.folder / "PROVENANCE.md").write_text("\n".join(parts))

@@ -1,7 +1,7 @@
 """``Predictor``: a body mesh and a full perspective camera for a photo of a person.
 
 photo -> person mask (MediaPipe, or the user's) -> the photo's 2D joints -> Tz -> the body given
-Tz -> the silhouette solver (f, Tx, Ty at that Tz) -> the mesh in camera coordinates.
+Tz -> the camera -> the mesh in camera coordinates.
 
 - 2D joints (with a lifter or a joints' Tz network): MediaPipe's landmarks when they give at
   least :data:`MIN_JOINTS` joints, else the heatmap network's (``keypoints``) on the mask's crop
@@ -11,6 +11,10 @@ Tz -> the silhouette solver (f, Tx, Ty at that Tz) -> the mesh in camera coordin
   mask's crop. ``tz_source`` says which.
 - Body: the lifter (``lifter``) on the joints; otherwise, and without a lifter, the image
   F^pose. ``pose_source`` says which.
+- Camera: with the lifter's body and 2D joints, perspective-n-point of the lifted 3D joints
+  (:mod:`blade.camera.pnp`) with the layout's Tz and a lens prior (:func:`lens_prior`) as priors;
+  its Tz replaces the first one. Else, or with ``camera="silhouette"``, the silhouette solver
+  (f, Tx, Ty at Tz).
 
 The networks and the solver work on the photo downscaled to at most
 ``blade.wild.images.WORK_SIDE`` px; every result is given in the original photo's pixels.
@@ -32,10 +36,10 @@ import numpy as np
 from bedlamcc.raster import project
 from bedlamcc.skeleton import JOINT_NAMES
 from blade.camera.pnp import solve_focal_translation
-from blade.camera.solver import solve_camera
+from blade.camera.solver import image_centre, solution_for, solve_camera
 from blade.keypoints.detector import KeypointDetector
 from blade.keypoints.joints import SOURCE_JOINTS
-from blade.models.default import default_checkpoint
+from blade.models.default import DEFAULT, default_checkpoint, optional_checkpoint
 from blade.pose.inference import load_pose_model
 from blade.pose.lift.depth import joints_tz, load_tz_joints
 from blade.pose.lift.inference import load_lifter_model
@@ -50,6 +54,10 @@ MIN_PERSON_FRACTION = 0.01
 MIN_JOINTS = 5
 """Fewest of the 17 source joints a 2D source must give for the lifter and the joints' Tz to
 use it (a head-and-shoulders portrait gives MediaPipe's head, neck, shoulders and an elbow)."""
+CAMERAS = ("auto", "silhouette")
+"""``auto``: the PnP camera of the lifted joints where there are a lifter and 2D joints, else
+the silhouette solver at the predicted Tz; ``silhouette``: always the silhouette solver (at the
+PnP camera's Tz where there is one)."""
 PRIOR_WEIGHT = 1.0
 """Weight of each prior (the layout's Tz, the lens) against the joints' perspective in the PnP
 solve (:mod:`blade.camera.pnp`: 1 trusts a prior as much as all the joints together)."""
@@ -108,20 +116,28 @@ class Prediction:
 
 class Predictor:
     """F^Tz + F^pose + the solver for photos. ``tz`` / ``pose``: checkpoint paths (None: the
-    small default models shipped in ``blade/models/default``); ``lifter`` / ``keypoints``: a
-    lifter and a heatmap-network checkpoint (None: not used)."""
+    small default models shipped in ``blade/models/default``); ``lifter`` / ``keypoints`` /
+    ``tz_joints``: a lifter, a heatmap-network and a joints' Tz checkpoint (``"default"``: the
+    shipped one where there is one; None or ``"none"``: not used); ``camera``: :data:`CAMERAS`."""
 
     def __init__(self, tz: str | Path | None = None, pose: str | Path | None = None,
-                 device: str = "cpu", segmenter=None, lifter: str | Path | None = None,
-                 keypoints: str | Path | None = None, tz_joints: str | Path | None = None):
+                 device: str = "cpu", segmenter=None, lifter: str | Path | None = DEFAULT,
+                 keypoints: str | Path | None = DEFAULT, tz_joints: str | Path | None = DEFAULT,
+                 camera: str = "auto"):
         self.device = pick_device(device)
         self.tz_path = Path(tz) if tz else default_checkpoint("tz")
         self.pose_path = Path(pose) if pose else default_checkpoint("pose")
         self.tz_model = TzPredictor(self.tz_path, self.device)
         self.pose_model = load_pose_model(self.pose_path, self.device)
-        self.lifter = load_lifter_model(lifter) if lifter else None
-        self.keypoints = KeypointDetector(keypoints) if keypoints else None
-        self.tz_joints = load_tz_joints(tz_joints) if tz_joints else None
+        self.lifter_path, self.keypoints_path, self.tz_joints_path = (
+            optional_checkpoint(value, task) for value, task in
+            ((lifter, "lifter"), (keypoints, "keypoints"), (tz_joints, "tzjoints")))
+        self.lifter = load_lifter_model(self.lifter_path) if self.lifter_path else None
+        self.keypoints = KeypointDetector(self.keypoints_path) if self.keypoints_path else None
+        self.tz_joints = load_tz_joints(self.tz_joints_path) if self.tz_joints_path else None
+        if camera not in CAMERAS:
+            raise ValueError(f"camera must be one of {CAMERAS}, got {camera!r}")
+        self.camera = camera
         self._segmenter = segmenter
 
     @property
@@ -145,10 +161,14 @@ class Predictor:
         joints = self._joints(photo, work_mask, landmarks) if self.wants_joints else None
         tz, tz_source = self._tz(photo, work_mask, joints)
         mesh, source = self._body(photo, joints, tz)
+        faces = self.pose_model.body_model.faces
         camera = self._pnp(photo, mesh, joints, tz if tz_source != "image F^Tz" else None)
-        if camera is not None:
+        if camera is not None and self.camera == "auto":
             tz, tz_source = camera.tz, f"PnP of the lifted joints, {tz_source} and a lens prior"
-        solution = solve_camera(mesh["vertices"], self.pose_model.body_model.faces, work_mask, tz)
+            solution = solution_for(mesh["vertices"], faces, work_mask, camera.f, camera.T,
+                                    image_centre(*work_mask.shape))
+        else:
+            solution = solve_camera(mesh["vertices"], faces, work_mask, tz)
         result = self._result(photo, work_mask, solution, mesh, time.perf_counter() - start)
         result.pose_source, result.tz_source = source, tz_source
         uv, valid = joints[:2] if joints is not None else landmarks_to_joints(landmarks, photo.work.shape[1::-1])

@@ -37,8 +37,8 @@ in memory; every photo still gets its own overlay)."""
 
 
 def predict_photos(inputs: list[str], out: Path, *, tz=None, pose=None, masks=None,
-                   device: str = "cpu", predictor=None, lifter=None, keypoints=None, tz_joints=None,
-                   strict: bool = False) -> int:
+                   device: str = "cpu", predictor=None, lifter="default", keypoints="default",
+                   tz_joints="default", camera: str = "auto", strict: bool = False) -> int:
     """Run the whole command; returns its exit code (0: every photo done, 1: some failed, or with
     ``strict`` some prediction failed a plausibility check, :mod:`blade.wild.checks`; its files
     are written all the same). A photo that fails in any way is one line and an entry of the
@@ -48,7 +48,7 @@ def predict_photos(inputs: list[str], out: Path, *, tz=None, pose=None, masks=No
     if not paths:
         raise ImageInputError(f"no JPEG/PNG/WebP images in {', '.join(map(str, inputs))}")
     predictor = predictor or Predictor(tz=tz, pose=pose, device=device, lifter=lifter, keypoints=keypoints,
-                                       tz_joints=tz_joints)
+                                       tz_joints=tz_joints, camera=camera)
     done, failed, sheet = [], [], []
     for path in tqdm(paths, desc="predict", unit="image", dynamic_ncols=True, disable=len(paths) < 2):
         try:
@@ -100,7 +100,11 @@ def write_run_files(out: Path, done: list[str], failed: list[dict], sheet: list,
         if sheet:
             contact_sheet(sheet, out / "contact_sheet.png")
         summary = {"done": done, "failed": failed,
-                   "tz_checkpoint": str(predictor.tz_path), "pose_checkpoint": str(predictor.pose_path)}
+                   "tz_checkpoint": str(predictor.tz_path), "pose_checkpoint": str(predictor.pose_path),
+                   **{f"{name}_checkpoint": str(path) if path else None for name, path in
+                      (("lifter", getattr(predictor, "lifter_path", None)),
+                       ("keypoints", getattr(predictor, "keypoints_path", None)),
+                       ("tz_joints", getattr(predictor, "tz_joints_path", None)))}}
         atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=1) + "\n").encode())
     except OSError as error:
         raise OutputError(f"cannot write the summary into {out} ({error.strerror or error})") from None

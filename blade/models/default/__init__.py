@@ -1,5 +1,7 @@
-"""The small default checkpoints shipped with the package (``tz.pt``, ``pose.pt``), used when
-``blade predict`` or ``Predictor`` get no ``--tz`` / ``--pose``.
+"""The small default checkpoints shipped with the package, used when ``blade predict`` or
+``Predictor`` are given none: ``tz.pt`` (F^Tz) and ``pose.pt`` (the image F^pose), always;
+``lifter.pt`` (F^pose on 2D joints), ``tzjoints.pt`` (Tz from the joints' layout) and
+``keypoints.pt`` (the heatmap network), where shipped.
 
 They are demonstrations, trained on two CPU cores on our own synthetic renders with the
 README's commands; ``PROVENANCE.md`` beside them records each one's command, config, dataset
@@ -21,3 +23,18 @@ def default_checkpoint(task: str) -> Path:
         raise CheckpointError(f"no default {task} checkpoint shipped at {path}: pass --{task} "
                               f"CHECKPOINT (train one with `blade train-{task}`)")
     return path
+
+
+DEFAULT = "default"
+"""What an optional model argument says to take the shipped file (``none`` or None: no model)."""
+
+
+def optional_checkpoint(value: str | Path | None, task: str) -> Path | None:
+    """``value`` as a path; ``"default"`` the shipped ``task.pt`` (None when not shipped);
+    None or ``"none"`` no model."""
+    if value is None or str(value) == "none":
+        return None
+    if str(value) == DEFAULT:
+        path = DEFAULT_DIR / f"{task}.pt"
+        return path if path.is_file() else None
+    return Path(value)
