@@ -53,27 +53,54 @@ def draw_prediction(ax, rgb: np.ndarray, prediction, title: str | None = None) -
     ax.axis("off")
 
 
+def draw_side_view(ax, prediction) -> None:
+    """The mesh and skeleton seen from the side (camera x axis towards the viewer): depth z
+    across (m, the camera at 0 looking right), height -y up, the field of view's edges; shows
+    the camera distance and a mesh through or behind the camera, which the front view hides."""
+    vertices, joints = np.asarray(prediction.vertices_cam), np.asarray(prediction.joints_cam)
+    ax.scatter(vertices[:, 2], -vertices[:, 1], s=0.2, c="#00aa55", alpha=0.3, linewidths=0)
+    for child, parent in enumerate(JOINT_PARENTS):
+        if parent >= 0:
+            ax.plot(joints[[parent, child], 2], -joints[[parent, child], 1], color="#cc8800", linewidth=1.0)
+    far = max(float(vertices[:, 2].max()) * 1.15, 0.1)
+    half_height = prediction.image_size[1] / (2 * float(prediction.K[1, 1]))
+    for sign in (-1, 1):  # the vertical field of view's edges (y = +-z H / 2f), offset by the principal point
+        ax.plot([0, far], [0, sign * far * half_height], color="grey", linewidth=0.8, linestyle="dotted")
+    ax.plot([0], [0], marker=">", color="black", markersize=8)
+    ax.axvline(0, color="red", linewidth=0.6, alpha=0.6)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("depth z (m)", fontsize=7)
+    ax.set_ylabel("up, -y (m)", fontsize=7)
+    ax.set_title(f"side view: Tz {prediction.tz:.2f} m", fontsize=8)
+    ax.tick_params(labelsize=6)
+
+
 def overlay_figure(rgb: np.ndarray, prediction):
+    """The photo with the prediction drawn over it (:func:`draw_prediction`) and the side view."""
     from matplotlib.figure import Figure
 
     height, width = rgb.shape[:2]
-    fig = Figure(figsize=(6, 6 * height / width))
-    draw_prediction(fig.add_axes([0, 0, 1, 0.94]), rgb, prediction)
+    fig = Figure(figsize=(9, 6 * height / width))
+    draw_prediction(fig.add_axes([0, 0, 0.66, 0.94]), rgb, prediction)
+    draw_side_view(fig.add_axes([0.72, 0.1, 0.26, 0.8]), prediction)
     return fig
 
 
 def contact_sheet(items: list[tuple[np.ndarray, object]], path: Path) -> Path:
-    """Every photo of the run with its overlay, in a grid."""
+    """Every photo of the run with its overlay and side view, in a grid."""
     from matplotlib.figure import Figure
 
     cols = math.ceil(math.sqrt(len(items)))
     rows = math.ceil(len(items) / cols)
-    fig = Figure(figsize=(3.2 * cols, 3.4 * rows))
-    axes = fig.subplots(rows, cols, squeeze=False)
+    fig = Figure(figsize=(5.0 * cols, 3.4 * rows))
+    axes = fig.subplots(rows, 2 * cols, squeeze=False, gridspec_kw={"width_ratios": [3, 2] * cols})
     for ax in axes.flat:
         ax.axis("off")
-    for ax, (rgb, prediction) in zip(axes.flat, items):
-        draw_prediction(ax, rgb, prediction)
+    for i, (rgb, prediction) in enumerate(items):
+        front, side = axes[i // cols, 2 * (i % cols)], axes[i // cols, 2 * (i % cols) + 1]
+        draw_prediction(front, rgb, prediction)
+        side.axis("on")
+        draw_side_view(side, prediction)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     fig.clear()
