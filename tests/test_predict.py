@@ -145,3 +145,17 @@ def test_checks_are_in_the_json_a_summary_line_is_printed_and_strict_fails_on_th
     for check in failed:
         assert f"warning: {photos / 'astronaut_large.png'}: {check['message']}" in captured.err
     assert result["notes"] == ["the person is cut off by the image border (bottom)"] or not result["notes"]
+
+
+def test_a_second_person_is_named_as_left_out(capsys, photos, tiny_models, tmp_path):
+    """Two people pasted side by side: one is fitted, and a warning says the other was left out."""
+    one = np.asarray(Image.open(photos / "astronaut_large.png").convert("RGB").resize((512, 512)))
+    two = np.concatenate([one, np.full((512, 128, 3), 255, np.uint8), one[:, ::-1]], axis=1)
+    Image.fromarray(two).save(tmp_path / "two.png")
+    code, captured = run_predict(capsys, tmp_path / "two.png", photos / "astronaut_large.png", "--tz",
+                                 tiny_models["tz"], "--pose", tiny_models["pose"], "--out", tmp_path / "out")
+    assert code == 0, captured.err
+    note = "1 other person(s) in the photo left out: only one person is fitted"
+    assert f"warning: {tmp_path / 'two.png'}: {note}" in captured.err
+    assert any(note in w for w in json.loads((tmp_path / "out" / "two.json").read_text())["warnings"])
+    assert not any("other person" in w for w in json.loads((tmp_path / "out" / "astronaut_large.json").read_text())["warnings"])

@@ -157,7 +157,7 @@ class Predictor:
         person mask of the same size (else MediaPipe's). ImageInputError when no usable person."""
         photo = image if isinstance(image, Photo) else _as_photo(image, name)
         start = time.perf_counter()
-        work_mask, landmarks = self._work_mask(photo, mask)
+        work_mask, landmarks, others = self._work_mask(photo, mask)
         joints = self._joints(photo, work_mask, landmarks) if self.wants_joints else None
         tz, tz_source = self._tz(photo, work_mask, joints)
         mesh, source = self._body(photo, joints, tz)
@@ -174,6 +174,9 @@ class Predictor:
         uv, valid = joints[:2] if joints is not None else landmarks_to_joints(landmarks, photo.work.shape[1::-1])
         result.checks = run_checks(result, (uv + 0.5) / photo.scale - 0.5, valid)
         result.warnings = [check["message"] for check in result.failed_checks]
+        if others:
+            result.warnings.append(f"{others} other person(s) in the photo left out: only one person is "
+                                   f"fitted (the one MediaPipe's landmarks are on)")
         return result
 
     def _joints(self, photo: Photo, work_mask: np.ndarray, landmarks):
@@ -214,10 +217,10 @@ class Predictor:
             return self.pose_model.predict(photo.work, tz), "image network (no 2D source found the joints)"
         return self.pose_model.predict(photo.work, tz), "image network"
 
-    def _work_mask(self, photo: Photo, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
-        """The person mask on the work image and MediaPipe's landmarks (None when MediaPipe did
-        not run: the user's mask and no lifter, or it found nobody)."""
-        landmarks = None
+    def _work_mask(self, photo: Photo, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None, int]:
+        """The person mask on the work image, MediaPipe's landmarks (None when MediaPipe did
+        not run: the user's mask and no lifter, or it found nobody) and the other people it left out."""
+        landmarks, others = None, 0
         if mask is not None:
             if mask.shape != photo.original.shape[:2]:
                 raise ImageInputError(f"{photo.path}: mask is {mask.shape[1]}x{mask.shape[0]} px but "
@@ -227,12 +230,12 @@ class Predictor:
                 landmarks = self.segmenter(photo.work).landmarks
         else:
             person = self.segmenter(photo.work)
-            work, landmarks = person.mask, person.landmarks
+            work, landmarks, others = person.mask, person.landmarks, person.others
         if work.mean() < MIN_PERSON_FRACTION:
             raise ImageInputError(f"{photo.path}: no person found (the person mask covers "
                                   f"{100 * work.mean():.2f} % of the image; at least "
                                   f"{100 * MIN_PERSON_FRACTION:g} % is needed)")
-        return work, landmarks
+        return work, landmarks, others
 
     def _result(self, photo, work_mask, solution, mesh: dict, seconds: float) -> Prediction:
         s = photo.scale
