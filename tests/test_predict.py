@@ -52,6 +52,25 @@ def test_the_astronaut_gets_a_mask_a_camera_and_every_file(capsys, photos, tiny_
         assert (out / name).stat().st_size > 100, name
 
 
+def test_the_json_follows_the_shipped_schema(capsys, photos, tiny_models, tmp_path):
+    """A real NAME.json (lifter path and image-network path) against blade/wild/prediction.schema.json."""
+    jsonschema = pytest.importorskip("jsonschema")
+    from blade.wild.predictor import SCHEMA_FILE, SCHEMA_VERSION
+
+    schema = json.loads(SCHEMA_FILE.read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    for option in ("default", "none"):
+        out = tmp_path / option
+        code, _ = run_predict(capsys, photos / "astronaut_large.png", "--tz", tiny_models["tz"], "--pose",
+                              tiny_models["pose"], "--lifter", option, "--out", out)
+        record = json.loads((out / "astronaut_large.json").read_text())
+        jsonschema.validate(record, schema)
+        assert record["schema_version"] == SCHEMA_VERSION == schema["properties"]["schema_version"]["const"]
+    broken = dict(record, rotations=record["rotations"][:21])
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(broken, schema)
+
+
 def test_exif_orientation_is_applied(capsys, photos, tiny_models, tmp_path):
     out = tmp_path / "out"
     code, _ = run_predict(capsys, photos / "astronaut_rotated.jpg", "--tz", tiny_models["tz"],

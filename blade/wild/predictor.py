@@ -49,6 +49,10 @@ from blade.wild.checks import run_checks
 from blade.wild.images import ImageInputError, Photo, photo_from_array, read_photo, resize_mask
 from blade.wild.landmarks import landmarks_to_joints
 
+SCHEMA_VERSION = 1
+"""Version of ``NAME.json``'s layout (:data:`SCHEMA_FILE`)."""
+SCHEMA_FILE = Path(__file__).with_name("prediction.schema.json")
+"""The JSON Schema of ``NAME.json`` (units, frames, joint names and order, rotation format)."""
 MIN_PERSON_FRACTION = 0.01
 """A mask covering less of the image than this is "no person found / too small"."""
 MIN_JOINTS = 5
@@ -103,10 +107,11 @@ class Prediction:
                 f"mask IoU {self.mask_iou_percent:.0f} %, body from {self.pose_source}; {verdict}")
 
     def to_json(self) -> dict:
-        return {"name": self.name, "image_size": self.image_size, "body_model": self.body_model,
+        """The ``NAME.json`` record, described by ``blade/wild/prediction.schema.json``."""
+        return {"schema_version": SCHEMA_VERSION, "name": self.name, "image_size": self.image_size, "body_model": self.body_model,
                 "K": self.K.tolist(), "f_px": self.f_px, "T": self.T.tolist(), "tz": self.tz,
                 "shape": self.shape.tolist(), "rotations": self.rotations.tolist(),
-                "joints_cam": self.joints_cam.tolist(), "joints_2d": self.joints_2d.tolist(),
+                "joint_names": list(JOINT_NAMES), "joints_cam": self.joints_cam.tolist(), "joints_2d": self.joints_2d.tolist(),
                 "mask_iou_percent": self.mask_iou_percent, "seconds": self.seconds,
                 "warnings": self.warnings, "pose_source": self.pose_source, "tz_source": self.tz_source, "checks": self.checks,
                 "notes": self.notes,
