@@ -12,6 +12,7 @@ from pathlib import Path
 from bedlamcc.cli_base import (
     HelpFormatter,
     OneLineParser,
+    add_examples,
     fraction,
     non_negative_int,
     package_version,
@@ -162,21 +163,38 @@ def dataset_of(args: argparse.Namespace) -> Path:
     return Path(given.pop())
 
 
+EXAMPLES = {
+    "generate": ("bedlamcc generate --config quickstart --out out/quick --workers 2",
+                 "bedlamcc generate --config paper --out out/paper --dry-run",
+                 "bedlamcc generate --config paper --out /shared/paper --slice $SLURM_ARRAY_TASK_ID/100"),
+    "config": ("bedlamcc config paper > my.yaml",),
+    "verify": ("bedlamcc verify --data out/quick",),
+    "stats": ("bedlamcc stats --data out/quick --out out/quick-stats",),
+    "preview": ("bedlamcc preview --data out/quick --split test --n 12 --out preview.png",),
+    "images": ("bedlamcc images --data out/quick --split test --out out/photos --masks out/masks",),
+    "merge": ("bedlamcc merge --out /shared/paper",),
+    "scene": ("bedlamcc scene --config quickstart --out scene.blend",),
+}
+"""One or more command lines per command, shown at the end of its --help."""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog="bedlamcc", description=__doc__.splitlines()[0],
+    parser = OneLineParser(prog="bedlamcc", description=__doc__.splitlines()[0].replace("``", ""),
                            formatter_class=HelpFormatter)
     parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     def command(name: str, help_text: str) -> argparse.ArgumentParser:
-        return sub.add_parser(name, help=help_text, description=help_text, formatter_class=HelpFormatter)
+        parser = sub.add_parser(name, help=help_text, description=help_text, formatter_class=HelpFormatter)
+        add_examples(parser, *EXAMPLES[name])
+        return parser
 
     gen = command("generate", "render a dataset into shards (resumable; --dry-run: plan and estimate only)")
     _config_args(gen)
     gen.add_argument("--out", required=True, help="dataset folder")
     gen.add_argument("--num-samples", type=positive_int, help="shortcut for --set num_samples=N (default: the config's)")
     gen.add_argument("--workers", type=positive_int, default=1, help="local render processes")
-    gen.add_argument("--shard-range", help="render shards START:STOP only (then `bedlamcc merge`)")
+    gen.add_argument("--shard-range", help="render shards START:STOP only (then bedlamcc merge)")
     gen.add_argument("--slice", help="render slice INDEX/COUNT of the shards (e.g. $SLURM_ARRAY_TASK_ID/100)")
     gen.add_argument("--executor", choices=("local", "ray"), default="local",
                      help="where shards render: local processes or a Ray cluster")

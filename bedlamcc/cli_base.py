@@ -18,7 +18,22 @@ from bedlamcc.errors import BedlamError
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Shows "(default: X)" after every option that has a default; required options and options
-    whose help states their default themselves are left as written."""
+    whose help states their default themselves are left as written. In the description and the
+    epilog, lines indented by two spaces (the examples) are kept as written; the rest is filled."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        parts, prose = [], []
+        for line in text.splitlines():
+            if line.startswith("  ") or not line.strip():
+                if prose:
+                    parts.append(super()._fill_text(" ".join(prose), width, indent))
+                    prose = []
+                parts.append(indent + line if line.strip() else "")
+            else:
+                prose.append(line)
+        if prose:
+            parts.append(super()._fill_text(" ".join(prose), width, indent))
+        return "\n".join(parts)
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
@@ -27,6 +42,12 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
                 or default is False or default == []):
             return text
         return text + " (default: %(default)s)"
+
+
+def add_examples(parser: argparse.ArgumentParser, *examples: str) -> None:
+    """Append an "examples:" block (each a command line, kept as written) to ``parser``'s epilog."""
+    block = "examples:\n" + "\n".join(f"  {line}" for line in examples)
+    parser.epilog = f"{parser.epilog}\n\n{block}" if parser.epilog else block
 
 
 def package_version() -> str:

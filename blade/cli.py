@@ -16,6 +16,7 @@ from pathlib import Path
 from bedlamcc.cli_base import (  # stdlib only
     HelpFormatter,
     OneLineParser,
+    add_examples,
     fraction,
     non_negative_int,
     positive_int,
@@ -514,13 +515,42 @@ COMMANDS = (
 )
 
 
+EXAMPLES = {
+    "train-tz": ("blade train-tz --config tz-cpu --data out/cpu-study --out runs/tz",
+                 "blade train-tz --config tz-cpu --data out/cpu-study --out runs/tz --set seed=1"),
+    "train-pose": ("blade train-pose --config pose-cpu --data out/cpu-study --out runs/pose-base",
+                   "blade train-pose --config pose-cpu --data out/cpu-study --out runs/pose-control --set stage=control "
+                   "--set base_checkpoint=runs/pose-base/checkpoints/step_00003000.pt"),
+    "train-keypoints": ("blade train-keypoints --config keypoints-cpu --data out/cpu-study --out runs/keypoints",),
+    "eval-keypoints": ("blade eval-keypoints --checkpoint runs/keypoints/checkpoints/step_00003000.pt --mediapipe "
+                       "--data out/cpu-study --split test --out runs/eval/keypoints",),
+    "train-lifter": ("blade train-lifter --config lifter-cpu --set data.dataset=cpu-study --out runs/lifter-base",),
+    "train-tz-joints": ("blade train-tz-joints --config tzjoints-cpu --out runs/tzj",),
+    "eval-lifter": ("blade eval-lifter --base runs/lifter-base/checkpoints/step_00006000.pt --joints gt "
+                    "--data out/cpu-study --split test",),
+    "eval-tz": ("blade eval-tz --checkpoint runs/tz/checkpoints/step_00004800.pt --data out/cpu-study",
+                "blade eval-tz --checkpoint blade/models/default/tz.pt --data out/cpu-study "
+                "--joints-tz runs/tzj/checkpoints/step_00003000.pt --lifter runs/lifter-base/checkpoints/step_00006000.pt"),
+    "eval-pose": ("blade eval-pose --checkpoint runs/pose-control/checkpoints/step_00003000.pt --data out/cpu-study",),
+    "solve-camera": ("blade solve-camera --data out/cpu-study --split test --tz gt --limit 16",),
+    "evaluate": ("blade evaluate --data out/cpu-study --split test --out out/eval",
+                 "blade evaluate --data out/cpu-study --tz runs/tzj/checkpoints/step_00003000.pt "
+                 "--pose runs/lifter-base/checkpoints/step_00006000.pt --joints gt --out out/eval-joints"),
+    "predict": ("blade predict photo.jpg --out out/predict",
+                "blade predict photos/ --out out/predict --strict --lifter none"),
+    "export": ("blade export --checkpoint runs/tz/checkpoints/step_00004800.pt --out tz.pt --precision fp16",),
+}
+"""One or two command lines per command, shown at the end of its --help."""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog="blade", description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
+    parser = OneLineParser(prog="blade", description=__doc__.splitlines()[0].replace("``", ""), formatter_class=HelpFormatter)
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, help_text, add_args, run in COMMANDS:
         command = sub.add_parser(name, help=help_text, description=help_text, formatter_class=HelpFormatter)
         add_args(command)
+        add_examples(command, *EXAMPLES[name])
         command.set_defaults(func=run)
     return parser
 

@@ -183,3 +183,22 @@ def test_solve_camera_writes_its_report(tiny_dataset, tmp_path, capsys):
     for method in ("blade", "f5000", "zolly", "cliff"):
         assert f"| {method} |" in text
     assert (out / "camera_overlays.png").is_file()
+
+
+@pytest.mark.parametrize("program", ["bedlamcc", "blade"])
+def test_every_command_shows_examples_that_its_own_parser_accepts(program):
+    """Each subcommand's --help ends with examples; every example parses (options and values exist)."""
+    import shlex
+
+    module = __import__(f"{program}.cli", fromlist=["build_parser", "EXAMPLES"])
+    parser = module.build_parser()
+    commands = parser._subparsers._group_actions[0].choices
+    assert set(module.EXAMPLES) == set(commands)
+    assert "`" not in parser.format_help() and not any("`" in sub.format_help() for sub in commands.values())
+    for name, sub in commands.items():
+        assert "examples:\n  " + module.EXAMPLES[name][0] in sub.format_help(), name
+        for line in module.EXAMPLES[name]:
+            words = shlex.split(line.replace("$SLURM_ARRAY_TASK_ID", "3"))
+            words = words[:words.index(">")] if ">" in words else words  # a shell redirect
+            assert words[0] == program and words[1] == name
+            parser.parse_args(words[1:])
