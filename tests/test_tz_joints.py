@@ -80,3 +80,7 @@ def test_blade_evaluate_takes_its_tz_from_the_joints_layout(tiny_dataset, tiny_m
     row = json.loads((out / "results.jsonl").read_text().splitlines()[0])["rows"][0]
     assert row["key"] == sample["key"] and row["tz_input"] == pytest.approx(expected, rel=1e-6)
     assert f"Tz from `{tiny_models['tz_joints']}`" in (out / "table.md").read_text()
+    from blade.evaluation.rows import PNP_ROW  # a lifter's 2D joints also place its mesh by PnP
+    pnp = next(r for r in json.loads((out / "results.jsonl").read_text().splitlines()[0])["rows"]
+               if r["method"] == PNP_ROW)
+    assert pnp["f_px"] > 0 and pnp["mIoU"] >= 0

@@ -36,5 +36,6 @@ def make_cases(samples: list[dict], networks, rows) -> list[SampleCase]:
             key=sample["key"], tz={k: float(v[i]) for k, v in tz.items()},
             meshes={k: v[i] for k, v in meshes.items()}, K=labels.K, T=np.asarray(labels.T, float),
             joints_rel=gt_joints, vertices_rel=gt_vertices, seg=np.asarray(sample["seg"]),
-            solver_mask=masks[i], mask_iou=mask_ious[i], network_seconds=share))
+            solver_mask=masks[i], mask_iou=mask_ious[i], network_seconds=share,
+            **dict(zip(("uv", "uv_valid"), networks.lifter_joints(sample)))))
     return cases

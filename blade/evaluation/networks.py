@@ -49,6 +49,7 @@ class Networks:
         self.tz_source = parse_tz_source(tz)
         self.pose = self.base = None
         self._joints_spec, self._joints_from = joints, None
+        self.lifter_input = None  # the input joints of a lifter --pose
         self.resolve_tz = self._joints_tz(self.tz_source.path) if _is_tz_joints(self.tz_source) else \
             tz_resolver(self.tz_source)
         if pose != "gt":
@@ -64,6 +65,19 @@ class Networks:
     @property
     def has_pose_network(self) -> bool:
         return self.pose is not None
+
+    @property
+    def has_lifter(self) -> bool:
+        """Whether ``--pose`` is a lifter (its 2D joints then give the PnP camera row)."""
+        return self.lifter_input is not None
+
+    def lifter_joints(self, sample: dict) -> tuple:
+        """(uv, valid) the lifter ``--pose`` was given for ``sample`` (valid restricted to its
+        input joints), or (None, None) without a lifter."""
+        if self.lifter_input is None:
+            return None, None
+        uv, valid = self.joints_of(sample)
+        return np.asarray(uv, np.float64), np.asarray(valid, bool) & self.lifter_input
 
     def person_masks(self, samples: list[dict]) -> tuple[list[np.ndarray], list[float]]:
         """(H, W) bool person masks of the ``--mask`` source and their IoU with the GT mask
@@ -116,6 +130,8 @@ class Networks:
             model = load_pose_model(path, self.device, body_model)
             return lambda sample, tz: model.predict(sample["rgb"], tz)
         lifter = load_lifter_model(path, body_model)
+        if self.lifter_input is None:
+            self.lifter_input = lifter.input_joints
         return lambda sample, tz: lifter.predict(*self.joints_of(sample), tz)
 
     def _timed(self, run):

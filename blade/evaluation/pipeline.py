@@ -111,7 +111,7 @@ def evaluate(data_dir: str | Path, out: str | Path, *, split: str = "test", tz: 
     topology = load_topology(Path(data_dir))
     body_model = make_body_model(DatasetConfig.model_validate(manifest["config"]).body)
     networks = Networks(tz, pose, base_pose, body_model, device, mask, joints)
-    rows = table_rows(has_base=base_pose is not None)
+    rows = table_rows(has_base=base_pose is not None, has_joints=networks.has_lifter)
     run = EvaluationRun(str(data_dir), split, tz, pose, base_pose, limit, mask, joints)
     done = open_results(out, run.record(rows))
     pending = (r for r in split_records(source, split, limit) if r["__key__"] not in done)

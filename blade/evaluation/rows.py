@@ -3,7 +3,9 @@
 A row is a combination of where Tz comes from (``pred``: F^Tz, or the ``--tz`` choice; ``gt``),
 which mesh is placed (``pose``: F^pose with that row's Tz; ``base``: the unconditioned base
 network; ``gt``: the label mesh) and which camera places it (``blade``: the silhouette solver;
-``f5000``, ``zolly``, ``cliff``: the heuristics of :mod:`blade.camera.baselines`). Meshes are
+``pnp``: perspective-n-point of the mesh's joints on the sample's 2D joints with the row's Tz as
+prior, :mod:`blade.camera.pnp`, the silhouette solver where it fails; ``f5000``, ``zolly``,
+``cliff``: the heuristics of :mod:`blade.camera.baselines`). Meshes are
 pelvis-relative in camera axes (metres), as :class:`blade.pose.body_layer.BodyLayer` returns them.
 
 Metrics per sample (:func:`score`): E_Tz = |T_z - Tz_gt| (m), E_1/Tz = |1/T_z - 1/Tz_gt| (1/m),
@@ -24,6 +26,8 @@ import numpy as np
 from bedlamcc.raster import rasterize_parts
 from bedlamcc.threads import torch_threads
 from blade.camera.evaluate import METHODS
+from blade.camera.pnp import solve_focal_translation
+from blade.camera.solver import solution_for
 from blade.metrics import (
     depth_error,
     focal_error,
@@ -54,10 +58,16 @@ class Row:
         return asdict(self)
 
 
-def table_rows(has_base: bool) -> list[Row]:
-    """The rows in table order: BLADE, its base-network variant, the heuristic cameras on
-    BLADE's mesh, then the oracles that isolate each error source."""
+PNP_ROW = "BLADE, PnP camera of the lifted joints"
+
+
+def table_rows(has_base: bool, has_joints: bool = False) -> list[Row]:
+    """The rows in table order: BLADE, its PnP-camera variant (``has_joints``: a lifter on 2D
+    joints), its base-network variant, the heuristic cameras on BLADE's mesh, then the oracles
+    that isolate each error source."""
     rows = [Row("BLADE", "pred", "pose", "blade")]
+    if has_joints:
+        rows.append(Row(PNP_ROW, "pred", "pose", "pnp"))
     if has_base:
         rows.append(Row("BLADE with the base F^pose (no Tz)", "pred", "base", "blade"))
     rows += [
@@ -83,7 +93,8 @@ class SampleCase:
     ``meshes[(mesh, tz)] = (vertices (V, 3), joints (22, 3))`` pelvis-relative in camera axes;
     ``tz`` = {"pred": m, "gt": m}; ``labels``: K (3, 3) px, T (3,) m, joints_rel (22, 3) m,
     vertices_rel (V, 3) m of the ground truth; ``seg`` (H, W) uint8 part map (0 background);
-    ``network_seconds``: this sample's share of the networks' time."""
+    ``network_seconds``: this sample's share of the networks' time; ``uv`` (22, 2) px and
+    ``uv_valid`` (22,) the 2D joints a lifter was given (None without a lifter)."""
 
     key: str
     tz: dict
@@ -96,14 +107,31 @@ class SampleCase:
     solver_mask: np.ndarray
     mask_iou: float = 100.0
     network_seconds: float = 0.0
+    uv: np.ndarray | None = None
+    uv_valid: np.ndarray | None = None
 
 
 def place(case: SampleCase, row: Row, faces: np.ndarray):
     """The camera of ``row`` for this sample: (solution, seconds)."""
-    vertices, _ = case.meshes[(row.mesh, row.tz if row.mesh != "gt" else "-")]
+    vertices, joints = case.meshes[(row.mesh, row.tz if row.mesh != "gt" else "-")]
     start = time.perf_counter()
-    solution = METHODS[row.camera](vertices, faces, case.solver_mask, case.tz[row.tz])
+    solution = pnp_camera(case, vertices, joints, faces, case.tz[row.tz]) if row.camera == "pnp" else None
+    if solution is None:
+        solution = METHODS["blade" if row.camera == "pnp" else row.camera](vertices, faces, case.solver_mask,
+                                                                             case.tz[row.tz])
     return solution, time.perf_counter() - start
+
+
+def pnp_camera(case: SampleCase, vertices: np.ndarray, joints: np.ndarray, faces: np.ndarray, tz: float):
+    """The PnP camera of ``joints`` on the case's 2D joints with Tz ``tz`` as prior, as a
+    :class:`blade.camera.solver.CameraSolution`; None without 2D joints or a solution."""
+    if case.uv is None:
+        return None
+    principal = np.asarray(case.K)[:2, 2]
+    camera = solve_focal_translation(joints, case.uv, case.uv_valid, principal, tz_prior=tz, prior_weight=1.0)
+    if camera is None:
+        return None
+    return solution_for(vertices, faces, case.solver_mask, camera.f, camera.T, principal)
 
 
 def score(case: SampleCase, row: Row, faces: np.ndarray, vertex_part: np.ndarray) -> dict:
