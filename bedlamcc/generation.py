@@ -208,7 +208,7 @@ def generate(cfg: DatasetConfig, out_dir: Path, workers: int = 1,
     except KeyboardInterrupt:
         raise Interrupted(interrupted_message(cfg, out_dir)) from None
     except OSError as error:
-        if isinstance(error, BedlamError):
+        if isinstance(error, BedlamError) or errno_of(error) not in WRITE_ERRNOS:
             raise
         raise OutputError(write_failure(cfg, out_dir, error)) from None
 
@@ -278,6 +278,13 @@ def _render_missing(cfg: DatasetConfig, out_dir: Path, body_model, plans: list[S
 
 READ_ONLY_ERRNOS = (errno.EROFS, errno.EACCES, errno.EPERM)
 FULL_ERRNOS = (errno.ENOSPC, errno.EDQUOT)
+WRITE_ERRNOS = (*READ_ONLY_ERRNOS, *FULL_ERRNOS, errno.EIO)
+"""The errors of a folder that cannot take the run's files (one line); others keep their traceback."""
+
+
+def errno_of(error: OSError) -> int | None:
+    """The errno of ``error``, or of the OSError a Ray task error wraps."""
+    return getattr(error, "errno", None) or getattr(getattr(error, "cause", None), "errno", None)
 
 
 def complete_without_writing(cfg: DatasetConfig, out_dir: Path, plans: list[ShardPlan], config_hash: str,
@@ -316,7 +323,7 @@ def read_manifest_splits(out_dir: Path) -> dict:
 
 def write_failure(cfg: DatasetConfig, out_dir: Path, error: OSError) -> str:
     """The one line of a failed write: a full disk names the space the rest needs."""
-    number = getattr(error, "errno", None) or getattr(getattr(error, "cause", None), "errno", None)
+    number = errno_of(error)
     reason = getattr(error, "strerror", None) or getattr(getattr(error, "cause", None), "strerror", None) or str(error)
     plans = plan_shards(cfg.num_samples, cfg.shard_size)
     records = collect_records(out_dir, plans, config_sha256(cfg)) if (out_dir / "shards").is_dir() else []

@@ -12,6 +12,7 @@ delete once that run is known to be gone. Registration itself is serialised by `
 """
 from __future__ import annotations
 
+import errno
 import fcntl
 import json
 import os
@@ -25,6 +26,18 @@ from bedlamcc.atomic import HOST, atomic_write_json, owner_is_dead
 from bedlamcc.errors import BedlamError
 
 FOLDER = ".writers"
+
+
+def _pid_namespace() -> str | None:
+    try:
+        return os.readlink("/proc/self/ns/pid")
+    except OSError:
+        return None
+
+
+PID_NAMESPACE = _pid_namespace()
+"""This process's pid namespace (Linux), recorded so that containers sharing a host name do not
+take each other's live entries for dead ones."""
 
 
 class WriterLockError(BedlamError, RuntimeError):
@@ -41,12 +54,16 @@ class Writer:
     config_sha256: str
     started: str
     process_start: int | None = None  # the pid's start time (clock ticks), None if unknown
+    pid_ns: str | None = None  # the pid namespace it runs in (containers share host names)
 
     def overlaps(self, shards: tuple[int, int]) -> bool:
         return self.shards[0] < shards[1] and shards[0] < self.shards[1]
 
     def is_gone(self) -> bool:
-        """Whether the process is known to have ended (a reused pid counts as ended)."""
+        """Whether the process is known to have ended (a reused pid counts as ended); a process
+        of another pid namespace (another container of this host) cannot be checked."""
+        if self.pid_ns is not None and self.pid_ns != PID_NAMESPACE:
+            return False
         if owner_is_dead(self.host, self.pid):
             return True
         return (self.host == HOST and self.process_start is not None
@@ -72,7 +89,7 @@ def read_writer(path: Path) -> Writer | None:
     try:
         data = json.loads(path.read_text())
         return Writer(str(data["host"]), int(data["pid"]), tuple(data["shards"]), str(data["config_sha256"]),
-                      str(data["started"]), data.get("process_start"))
+                      str(data["started"]), data.get("process_start"), data.get("pid_ns"))
     except (OSError, ValueError, KeyError, TypeError):
         return None
 
@@ -99,18 +116,35 @@ def registered_writer(out_dir: Path, shards: tuple[int, int], config_sha256: str
     folder.mkdir(exist_ok=True)
     mine = folder / f"{HOST}-{os.getpid()}.json"
     with open(folder / ".guard", "a") as guard:
-        fcntl.flock(guard, fcntl.LOCK_EX)
+        locked = lock(guard)
         try:
             check_writers(folder, mine, shards, config_sha256)
             atomic_write_json(mine, {"host": HOST, "pid": os.getpid(), "shards": list(shards),
                                      "config_sha256": config_sha256, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
-                                     "process_start": process_start_ticks(os.getpid())})
+                                     "process_start": process_start_ticks(os.getpid()), "pid_ns": PID_NAMESPACE})
         finally:
-            fcntl.flock(guard, fcntl.LOCK_UN)
+            if locked:
+                fcntl.flock(guard, fcntl.LOCK_UN)
     try:
         yield mine
     finally:
         mine.unlink(missing_ok=True)
+
+
+NO_LOCKS = (errno.ENOLCK, errno.ENOSYS, errno.EOPNOTSUPP)
+"""flock's errors on file systems without locks (NFS with nolock, Lustre without -o flock)."""
+
+
+def lock(guard) -> bool:
+    """flock ``guard`` exclusively; False (registration unguarded, entries still checked) where
+    the file system has no locks."""
+    try:
+        fcntl.flock(guard, fcntl.LOCK_EX)
+    except OSError as error:
+        if error.errno not in NO_LOCKS:
+            raise
+        return False
+    return True
 
 
 def check_writers(folder: Path, mine: Path, shards: tuple[int, int], config_sha256: str) -> None:

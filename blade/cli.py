@@ -282,8 +282,13 @@ def run_eval_tz(args: argparse.Namespace) -> int:
 
 
 def run_eval_depth(args: argparse.Namespace) -> int:
-    """eval-tz with --joints-tz / --lifter: the depth rows of :mod:`blade.evaluation.depth`."""
+    """eval-tz with --joints-tz / --lifter: the depth rows of :mod:`blade.evaluation.depth`
+    (one sample at a time on the CPU: --batch-size, --loader-workers and --device do not apply)."""
     from blade.evaluation.depth import eval_depth, markdown
+
+    if args.overrides:
+        raise ConfigError("eval-tz --set (test-time averaging) does not apply to the depth rows of "
+                          "--joints-tz / --lifter; run eval-tz without them for it")
     from blade.report import default_report_dir
 
     out = args.out or default_report_dir(args.checkpoint, "eval-depth", args.split, args.limit)

@@ -122,3 +122,18 @@ def test_an_output_folder_that_cannot_be_written_is_one_line(tmp_path, monkeypat
     from bedlamcc.errors import OutputError
     with pytest.raises(OutputError, match=r"cannot write the files of .*a.png into .*out \(No space left on device\)"):
         predict_run.predict_photos([str(folder)], tmp_path / "out", predictor=StandIn())
+
+
+def test_a_set_up_error_stops_the_batch_with_its_own_line(tmp_path):
+    from bedlamcc.errors import ConfigError
+
+    folder = tmp_path / "photos"
+    folder.mkdir()
+    Image.fromarray(np.zeros((8, 8, 3), np.uint8)).save(folder / "a.png")
+
+    class NoMediaPipe(StandIn):
+        def predict(self, photo, mask=None):
+            raise ConfigError("person masks need MediaPipe: pip install 'bedlamcc[wild]' (or give --mask)")
+
+    with pytest.raises(ConfigError, match="need MediaPipe"):
+        predict_run.predict_photos([str(folder)], tmp_path / "out", predictor=NoMediaPipe())

@@ -87,3 +87,28 @@ def test_an_unreadable_entry_is_not_a_writer(tmp_path):
     (tmp_path / FOLDER / "junk.json").write_text("{not json")
     with registered_writer(tmp_path, (0, 1), "abc"):
         pass
+
+
+def test_a_file_system_without_locks_still_registers_and_checks(tmp_path, live_pid, monkeypatch):
+    import errno
+    import fcntl
+
+    def no_locks(*args):
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(fcntl, "flock", no_locks)
+    with registered_writer(tmp_path, (0, 1), "abc") as mine:
+        assert mine.exists()
+    holder(tmp_path, live_pid)
+    with pytest.raises(WriterLockError):
+        with registered_writer(tmp_path, (0, 1), "abc"):
+            pass
+
+
+def test_an_entry_of_another_pid_namespace_is_never_taken_for_dead(tmp_path, dead_pid):
+    entry = holder(tmp_path, dead_pid, process_start=None)
+    data = json.loads(entry.read_text())
+    entry.write_text(json.dumps({**data, "pid_ns": "pid:[1]"}))  # another container on this host
+    with pytest.raises(WriterLockError, match=f"pid {dead_pid}"):
+        with registered_writer(tmp_path, (0, 1), "abc"):
+            pass

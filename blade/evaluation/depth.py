@@ -50,6 +50,9 @@ def collect(source: ShardSource, split: str, *, image_tz: str | None, joints_tz_
     image = tz_resolver(image_tz) if image_tz else None
     tz_net = load_tz_joints(joints_tz_path) if joints_tz_path else None
     lift = load_lifter_model(lifter) if lifter else None
+    if lift is not None and lift.cfg.stage != "base":
+        raise ConfigError(f"--lifter {lifter}: a {lift.cfg.stage!r} lifter; the PnP rows need a base lifter "
+                          f"(stage base: its 3D joints do not depend on a Tz)")
     joints_from = joint_source(joints)
     columns: dict[str, list] = {k: [] for k in ("key", "tz_gt", "f_gt", "image", "joints", "pnp_uv", "pnp_valid",
                                                 "pnp_joints", "principal_point")}

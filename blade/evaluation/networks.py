@@ -54,6 +54,7 @@ class Networks:
             tz_resolver(self.tz_source)
         if pose != "gt":
             self.pose = self._mesh_model(_existing(pose, "--pose"), body_model)
+            self.lifter_input = getattr(self.pose, "input_joints", None)
         if base_pose is not None:
             self.base = self._mesh_model(_existing(base_pose, "--base-pose"), body_model)
         if mask not in MASK_SOURCES:
@@ -130,9 +131,11 @@ class Networks:
             model = load_pose_model(path, self.device, body_model)
             return lambda sample, tz: model.predict(sample["rgb"], tz)
         lifter = load_lifter_model(path, body_model)
-        if self.lifter_input is None:
-            self.lifter_input = lifter.input_joints
-        return lambda sample, tz: lifter.predict(*self.joints_of(sample), tz)
+
+        def predict(sample, tz):
+            return lifter.predict(*self.joints_of(sample), tz)
+        predict.input_joints = lifter.input_joints
+        return predict
 
     def _timed(self, run):
         start = time.perf_counter()

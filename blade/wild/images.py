@@ -19,7 +19,7 @@ IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".webp")
 WORK_SIDE = 512
 """Longest side (px) of the image the mask, the networks and the solver work on."""
 MAX_PIXELS = 120_000_000
-"""Largest photo read (120 megapixels, about 1.4 GB decoded): a larger one is refused from its
+"""Largest photo read (120 megapixels, about 360 MB decoded as RGB): a larger one is refused from its
 header before decoding, as a decompression bomb or a scan that needs downscaling first."""
 TOO_LARGE = (f"over the {MAX_PIXELS // 1_000_000} megapixels read (a decompression bomb, or a scan "
              f"to downscale first)")

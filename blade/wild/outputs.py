@@ -64,7 +64,7 @@ def draw_side_view(ax, prediction) -> None:
             ax.plot(joints[[parent, child], 2], -joints[[parent, child], 1], color="#cc8800", linewidth=1.0)
     far = max(float(vertices[:, 2].max()) * 1.15, 0.1)
     half_height = prediction.image_size[1] / (2 * float(prediction.K[1, 1]))
-    for sign in (-1, 1):  # the vertical field of view's edges (y = +-z H / 2f), offset by the principal point
+    for sign in (-1, 1):  # the vertical field of view's edges (y = +-z H / 2f)
         ax.plot([0, far], [0, sign * far * half_height], color="grey", linewidth=0.8, linestyle="dotted")
     ax.plot([0], [0], marker=">", color="black", markersize=8)
     ax.axvline(0, color="red", linewidth=0.6, alpha=0.6)

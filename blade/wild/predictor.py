@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bedlamcc.errors import ConfigError
 from bedlamcc.raster import project
 from bedlamcc.skeleton import JOINT_NAMES
 from blade.camera.pnp import solve_focal_translation
@@ -60,8 +61,8 @@ MIN_JOINTS = 5
 use it (a head-and-shoulders portrait gives MediaPipe's head, neck, shoulders and an elbow)."""
 CAMERAS = ("auto", "silhouette")
 """``auto``: the PnP camera of the lifted joints where there are a lifter and 2D joints, else
-the silhouette solver at the predicted Tz; ``silhouette``: always the silhouette solver (at the
-PnP camera's Tz where there is one)."""
+the silhouette solver at the predicted Tz; ``silhouette``: always the silhouette solver at the
+predicted Tz (the joints' layout or F^Tz)."""
 PRIOR_WEIGHT = 1.0
 """Weight of each prior (the layout's Tz, the lens) against the joints' perspective in the PnP
 solve (:mod:`blade.camera.pnp`: 1 trusts a prior as much as all the joints together)."""
@@ -169,7 +170,8 @@ class Predictor:
         faces = self.pose_model.body_model.faces
         camera = self._pnp(photo, mesh, joints, tz if tz_source != "image F^Tz" else None)
         if camera is not None and self.camera == "auto":
-            tz, tz_source = camera.tz, f"PnP of the lifted joints, {tz_source} and a lens prior"
+            prior = "" if tz_source == "image F^Tz" else f", {tz_source}"
+            tz, tz_source = camera.tz, f"PnP of the lifted joints{prior} and a lens prior"
             solution = solution_for(mesh["vertices"], faces, work_mask, camera.f, camera.T,
                                     image_centre(*work_mask.shape))
         else:
@@ -232,7 +234,10 @@ class Predictor:
                                       f"the photo is {photo.original.shape[1]}x{photo.original.shape[0]} px")
             work = resize_mask(mask, photo.work.shape[:2])
             if self.wants_joints:
-                landmarks = self.segmenter(photo.work).landmarks
+                try:
+                    landmarks = self.segmenter(photo.work).landmarks
+                except ConfigError:  # no MediaPipe: the user's mask, and joints from --keypoints only
+                    landmarks = None
         else:
             person = self.segmenter(photo.work)
             work, landmarks, others = person.mask, person.landmarks, person.others

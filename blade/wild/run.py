@@ -12,7 +12,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from bedlamcc.atomic import atomic_write_bytes
-from bedlamcc.errors import OutputError
+from bedlamcc.errors import BedlamError, OutputError
 from blade.wild.images import ImageInputError, expand_inputs, read_mask, read_photo
 from blade.wild.outputs import contact_sheet, write_prediction
 from blade.wild.predictor import Predictor
@@ -56,6 +56,8 @@ def predict_photos(inputs: list[str], out: Path, *, tz=None, pose=None, masks=No
         except ImageInputError as error:
             failed.append(failure(path, str(error)))
             continue
+        except BedlamError:
+            raise  # a set-up problem (a missing extra, a bad checkpoint): every photo would fail alike
         except Exception as error:  # noqa: BLE001 - one photo's bug must not stop a batch
             failed.append(failure(path, f"{path}: unexpected {error.__class__.__name__}: {error} "
                                         f"(a bug; please report it with this photo)"))
