@@ -103,8 +103,9 @@ def predict_astronaut(out: Path, models: dict) -> str:
     import json
 
     result = json.loads((out / "astronaut.json").read_text())
-    return (f"Tz {result['tz']:.2f} m, f {result['f_px']:.0f} px, solved silhouette IoU "
-            f"{result['mask_iou_percent']:.1f} % against MediaPipe's mask.\n\n"
+    return (f"Tz {result['tz']:.2f} m ({result['tz_source']}), f {result['f_px']:.0f} px, body from "
+            f"{result['pose_source']}, silhouette IoU {result['mask_iou_percent']:.1f} % against MediaPipe's "
+            f"mask; the overlay's right panel shows the mesh from the side.\n\n"
             "![astronaut](predict/astronaut_overlay.png)")
 
 
