@@ -46,12 +46,18 @@ def pid_alive(pid: int) -> bool:
     return not _is_zombie(pid)
 
 
-def _is_zombie(pid: int) -> bool:
+def proc_stat(pid: int) -> list[str] | None:
+    """The fields of ``/proc/PID/stat`` after the command name (field 3, the state, first), or
+    None where there is no /proc (macOS) or the process is gone."""
     try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
+        return Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()
     except OSError:
-        return False  # no /proc (macOS), or it has just been reaped
-    return stat.rpartition(")")[2].split()[:1] == ["Z"]
+        return None
+
+
+def _is_zombie(pid: int) -> bool:
+    fields = proc_stat(pid)
+    return fields is not None and fields[:1] == ["Z"]
 
 
 def owner_is_dead(host: str, pid: int) -> bool:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import errno
 import io
-import json
 import re
 import shutil
 import sys
@@ -31,6 +30,7 @@ from bedlamcc.errors import BedlamError, Interrupted, OutputError
 from bedlamcc.estimate import bytes_text, first_shard_announcer
 from bedlamcc.executors import run_local, run_ray
 from bedlamcc.folders import check_folder, ensure_folder
+from bedlamcc.manifest import load_manifest
 from bedlamcc.shards import (
     SHARD_COMPLETE,
     SHARD_OTHER_CONFIG,
@@ -299,7 +299,7 @@ def complete_without_writing(cfg: DatasetConfig, out_dir: Path, plans: list[Shar
                                   notes=[f"{out_dir} is read-only ({error.strerror}) and complete: "
                                          f"nothing to render, nothing written"])
         summary.complete_shards, summary.manifest = len(plans), out_dir / "manifest.json"
-        summary.splits = read_manifest_splits(out_dir)
+        summary.splits = load_manifest(out_dir).get("splits", {})
         return summary
     if stored is None:
         held = "no dataset"
@@ -311,14 +311,6 @@ def complete_without_writing(cfg: DatasetConfig, out_dir: Path, plans: list[Shar
         held = "a dataset of another config"
     raise OutputError(f"{out_dir} cannot be written ({error.strerror}) and holds {held}; make it "
                       f"writable or use another --out")
-
-
-def read_manifest_splits(out_dir: Path) -> dict:
-    """The per-split counts of a dataset's manifest ({} when unreadable)."""
-    try:
-        return json.loads((out_dir / "manifest.json").read_text()).get("splits", {})
-    except (OSError, ValueError):
-        return {}
 
 
 def write_failure(cfg: DatasetConfig, out_dir: Path, error: OSError) -> str:

@@ -52,8 +52,42 @@ def enter_worker_scratch(root: str | Path) -> Path:
     (removed again when the process exits normally; the run removes ``root`` in any case)."""
     folder = Path(root) / f"worker-{os.getpid()}"
     folder.mkdir(parents=True, exist_ok=True)
-    for name in TEMP_VARIABLES:
-        os.environ[name] = str(folder)
-    tempfile.tempdir = str(folder)
+    _point_temp_at(str(folder))
     atexit.register(shutil.rmtree, folder, True)
     return folder
+
+
+def _point_temp_at(folder: str | None) -> None:
+    """``folder`` as this process's temp folder (TMPDIR, TMP, TEMP, ``tempfile.tempdir``), which
+    the processes it starts inherit."""
+    os.environ.update(dict.fromkeys(TEMP_VARIABLES, folder))
+    tempfile.tempdir = folder
+
+
+# A multiprocessing child (a dataloader worker) passes tensors through a socket at
+# TEMP/pymp-XXXXXXXX/listener-XXXXXXXX; an AF_UNIX path longer than this fails in the child and
+# its parent waits forever.
+_SOCKET_TAIL = len("/pymp-XXXXXXXX/listener-XXXXXXXX")
+_SOCKET_PATH_MAX = 107
+
+
+@contextmanager
+def temp_folder(folder: Path) -> Iterator[None]:
+    """``folder`` as the temp folder of the processes started in the block, forked or spawned
+    (the dataloader's workers, whose multiprocessing ``pymp-*`` folders a SIGKILL would otherwise
+    leave in TMPDIR); restored afterwards. Nothing changes where their sockets would not fit in
+    ``folder`` (a deep TMPDIR, a long host name)."""
+    if len(os.fsencode(folder)) + _SOCKET_TAIL > _SOCKET_PATH_MAX:
+        yield
+        return
+    saved, saved_tempdir = {name: os.environ.get(name) for name in TEMP_VARIABLES}, tempfile.tempdir
+    _point_temp_at(str(folder))
+    try:
+        yield
+    finally:
+        tempfile.tempdir = saved_tempdir
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value

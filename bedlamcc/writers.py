@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
-from bedlamcc.atomic import HOST, atomic_write_json, owner_is_dead
+from bedlamcc.atomic import HOST, atomic_write_json, owner_is_dead, proc_stat
 from bedlamcc.errors import BedlamError
 
 FOLDER = ".writers"
@@ -75,12 +75,9 @@ class Writer:
 
 
 def process_start_ticks(pid: int) -> int | None:
-    """When process ``pid`` started, in clock ticks since boot (Linux), else None."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return None
-    return int(stat.rsplit(")", 1)[1].split()[19])
+    """When process ``pid`` started, in clock ticks since boot (Linux, field 22), else None."""
+    fields = proc_stat(pid)
+    return int(fields[19]) if fields else None
 
 
 def read_writer(path: Path) -> Writer | None:

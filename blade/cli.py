@@ -174,24 +174,18 @@ def add_train_lifter_args(parser: argparse.ArgumentParser) -> None:
                             "--set base_checkpoint=RUN/checkpoints/step_N.pt")
 
 
-def run_train_lifter(args: argparse.Namespace) -> int:
-    """Train (or resume) the lifter; the loop prints the summary."""
-    from blade.pose.lift.train import train_lifter
-
-    train_lifter(args.config, args.out, args.overrides)
-    return 0
-
-
 def add_train_tz_joints_args(parser: argparse.ArgumentParser) -> None:
     add_drawn_training_args(parser, "tzjoints", "tzjoints-cpu", "Evaluate with blade eval-tz --joints-tz "
                             "RUN/checkpoints/step_N.pt.")
 
 
-def run_train_tz_joints(args: argparse.Namespace) -> int:
-    """Train (or resume) Tz from the 2D joints; the loop prints the summary."""
-    from blade.pose.lift.train import train_tz_joints
+def run_drawn_training(args: argparse.Namespace) -> int:
+    """Train (or resume) a network on drawn examples (train-lifter, train-tz-joints); the loop
+    prints the summary."""
+    from blade.pose.lift import train
 
-    train_tz_joints(args.config, args.out, args.overrides)
+    trainer = {"train-lifter": train.train_lifter, "train-tz-joints": train.train_tz_joints}[args.command]
+    trainer(args.config, args.out, args.overrides)
     return 0
 
 
@@ -500,9 +494,9 @@ COMMANDS = (
     ("eval-keypoints", "score 2D joint sources (heatmap network, MediaPipe) on a split: PCK, recall per depth band",
      add_eval_keypoints_args, run_eval_keypoints),
     ("train-lifter", "train F^pose as a lifter from 2D joints (+ Tz) on drawn bodies and cameras (stages base, control)",
-     add_train_lifter_args, run_train_lifter),
+     add_train_lifter_args, run_drawn_training),
     ("train-tz-joints", "train Tz from the 2D joints' layout (no image, no intrinsics) on drawn bodies and cameras",
-     add_train_tz_joints_args, run_train_tz_joints),
+     add_train_tz_joints_args, run_drawn_training),
     ("eval-lifter", "evaluate the lifter on a split (Table 5 rows: no Tz, F^Tz, GT, shuffled; per depth band)",
      add_eval_lifter_args, run_eval_lifter),
     ("eval-tz", "evaluate F^Tz on a split (E_Tz, E_1/Tz per depth band, against a constant)",

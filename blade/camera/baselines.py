@@ -75,7 +75,13 @@ def zolly_camera(vertices_rel, faces, mask, tz, *, K_init=None):
     return weak_perspective_camera(vertices_rel, faces, mask, tz=tz, K_init=K_init)
 
 
+def cliff_focal(width: int, height: int) -> float:
+    """CLIFF's focal length for an image of unknown lens: the diagonal ``sqrt(W^2 + H^2)`` px
+    (a 53-degree diagonal field of view, about a 43 mm lens on full frame)."""
+    return float(math.hypot(width, height))
+
+
 def cliff_camera(vertices_rel, faces, mask, tz=None, *, K_init=None):
     """CLIFF: ``f = sqrt(W^2 + H^2)`` px and its crop-to-full translation; ``tz`` is ignored."""
     H, W = np.shape(mask)
-    return weak_perspective_camera(vertices_rel, faces, mask, f_px=math.hypot(W, H), K_init=K_init)
+    return weak_perspective_camera(vertices_rel, faces, mask, f_px=cliff_focal(W, H), K_init=K_init)

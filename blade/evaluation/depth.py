@@ -23,7 +23,7 @@ from blade.metrics import band_masks
 from blade.pose.lift.depth import joints_tz, load_tz_joints
 from blade.pose.lift.inference import load_lifter_model
 from blade.report import ReportWriter, markdown_table
-from blade.tz.evaluate import METRICS, constant_baseline
+from blade.tz.evaluate import constant_baseline, error_table
 from blade.tz.source import tz_resolver
 from blade.wild.landmarks import joint_source
 
@@ -91,21 +91,17 @@ def pnp_rows(columns: dict, prior: np.ndarray | None) -> tuple[np.ndarray, np.nd
 
 def band_table(tz: np.ndarray, tz_gt: np.ndarray, f: np.ndarray | None, f_gt: np.ndarray,
                fallback: float) -> dict[str, dict]:
-    """Per band: n, failures (no estimate: scored as ``fallback``, the constant) and per metric
-    mean/median; E_f (%) where the row gives a focal length."""
+    """F^Tz's per-band table (:func:`blade.tz.evaluate.error_table`) of a row, a failure (no
+    estimate) scored as ``fallback``, the constant; plus per band the failures and, where the row
+    gives a focal length, E_f (%) mean/median."""
     failed = ~np.isfinite(tz)
-    tz = np.where(failed, fallback, tz)
-    table = {}
+    table = error_table(np.where(failed, fallback, tz), tz_gt)
     for band, mask in band_masks(tz_gt).items():
-        row: dict = {"n": int(mask.sum()), "failed": int((failed & mask).sum())}
-        for name, metric in METRICS.items():
-            errors = metric(tz[mask], tz_gt[mask]).numpy()
-            row[name] = {"mean": float(errors.mean()), "median": float(np.median(errors))} if errors.size else None
+        table[band]["failed"] = int((failed & mask).sum())
         if f is not None:
             ef = 100 * np.abs(f[mask] - f_gt[mask]) / f_gt[mask]
             ef = ef[np.isfinite(ef)]
-            row["E_f"] = {"mean": float(ef.mean()), "median": float(np.median(ef))} if ef.size else None
-        table[band] = row
+            table[band]["E_f"] = {"mean": float(ef.mean()), "median": float(np.median(ef))} if ef.size else None
     return table
 
 

@@ -24,13 +24,11 @@ import csv
 import io
 import math
 import os
-import tempfile
 import time
 import warnings
-from contextlib import contextmanager, nullcontext
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 import torch
 import torch.distributed as dist
@@ -43,7 +41,7 @@ from bedlamcc.config.dataset import ConfigError, config_diff
 from bedlamcc.config.presets import SPLITS
 from bedlamcc.errors import DatasetError
 from bedlamcc.folders import ensure_folder
-from bedlamcc.scratch import TEMP_VARIABLES, run_scratch
+from bedlamcc.scratch import run_scratch, temp_folder
 from blade.data.sources import SampleSource
 from blade.data.stream import make_loader
 from blade.training.checkpoint import (
@@ -254,35 +252,6 @@ def _autocast(cfg: RunConfig, job: Distributed):
     return nullcontext()
 
 
-# A dataloader worker passes tensors through a socket at TEMP/pymp-XXXXXXXX/listener-XXXXXXXX
-# (multiprocessing); an AF_UNIX path longer than this fails in the worker and the loader waits forever.
-_SOCKET_TAIL = len("/pymp-XXXXXXXX/listener-XXXXXXXX")
-_SOCKET_PATH_MAX = 107
-
-
-@contextmanager
-def _temp_folder(folder: Path) -> Iterator[None]:
-    """``folder`` as the temp folder (TMPDIR, TMP, TEMP, ``tempfile.tempdir``) of the processes
-    started in the block, forked or spawned: the dataloader's workers, whose multiprocessing
-    ``pymp-*`` folders a SIGKILL would otherwise leave in TMPDIR; restored afterwards. Nothing
-    changes where their sockets would not fit in ``folder`` (a deep TMPDIR, a long host name)."""
-    if len(os.fsencode(folder)) + _SOCKET_TAIL > _SOCKET_PATH_MAX:
-        yield
-        return
-    saved, saved_tempdir = {name: os.environ.get(name) for name in TEMP_VARIABLES}, tempfile.tempdir
-    os.environ.update(dict.fromkeys(TEMP_VARIABLES, str(folder)))
-    tempfile.tempdir = str(folder)
-    try:
-        yield
-    finally:
-        tempfile.tempdir = saved_tempdir
-        for name, value in saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value
-
-
 def source_splits(source: SampleSource) -> dict[str, int]:
     """Samples per split of ``source`` (for messages)."""
     return {split: source.count(split) for split in SPLITS}
@@ -317,7 +286,7 @@ def train(task: Task, cfg: RunConfig, source: SampleSource, out_dir: str | Path)
     stream = task.make_stream(source, cfg.data.train_split, cfg, train=True, seed=cfg.seed, rank=job.rank,
                               world_size=job.world_size, start_batch=step)
     with run_scratch() as scratch:  # removed when the run ends; after a SIGKILL, by the next run
-        with _temp_folder(scratch):  # the loader's worker processes start here
+        with temp_folder(scratch):  # the loader's worker processes start here
             batches = iter(make_loader(stream, cfg.data.num_workers, pin_memory=job.device.type == "cuda"))
         if saved_rng is not None:
             # after the loader's iterator: it draws its workers' base seed from the global torch RNG,

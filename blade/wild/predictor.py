@@ -12,7 +12,7 @@ Tz -> the camera -> the mesh in camera coordinates.
 - Body: the lifter (``lifter``) on the joints; otherwise, and without a lifter, the image
   F^pose. ``pose_source`` says which.
 - Camera: with the lifter's body and 2D joints, perspective-n-point of the lifted 3D joints
-  (:mod:`blade.camera.pnp`) with the layout's Tz and a lens prior (:func:`lens_prior`) as priors;
+  (:mod:`blade.camera.pnp`) with the layout's Tz and a lens prior (:func:`blade.camera.baselines.cliff_focal`) as priors;
   its Tz replaces the first one. Else, or with ``camera="silhouette"``, the silhouette solver
   (f, Tx, Ty at Tz).
 
@@ -36,6 +36,7 @@ import numpy as np
 from bedlamcc.errors import ConfigError
 from bedlamcc.raster import project
 from bedlamcc.skeleton import JOINT_NAMES
+from blade.camera.baselines import cliff_focal
 from blade.camera.pnp import solve_focal_translation
 from blade.camera.solver import image_centre, solution_for, solve_camera
 from blade.keypoints.detector import KeypointDetector
@@ -207,14 +208,14 @@ class Predictor:
 
     def _pnp(self, photo: Photo, mesh: dict, joints, tz_prior: float | None):
         """The camera of the lifted 3D joints and the 2D joints (:mod:`blade.camera.pnp`), with
-        the layout's Tz and :func:`lens_prior` as priors; None without a lifter's body."""
+        the layout's Tz and :func:`blade.camera.baselines.cliff_focal` as priors; None without a lifter's body."""
         if self.lifter is None or joints is None:
             return None
         height, width = photo.work.shape[:2]
         uv, valid = joints[0], joints[1] & self.lifter.input_joints
         return solve_focal_translation(mesh["joints"], uv, valid, ((width - 1) / 2, (height - 1) / 2),
                                        tz_prior=tz_prior, prior_weight=PRIOR_WEIGHT,
-                                       f_prior=lens_prior(width, height), f_weight=PRIOR_WEIGHT)
+                                       f_prior=cliff_focal(width, height), f_weight=PRIOR_WEIGHT)
 
     def _body(self, photo: Photo, joints, tz: float):
         """(mesh given Tz, where it came from): see the module docstring."""
@@ -267,12 +268,6 @@ class Predictor:
             vertices_cam=mesh["vertices"] + solution.T, faces=self.pose_model.body_model.faces,
             mask=resize_mask(work_mask, (height, width)), body_model=self.pose_model.body_model.name,
             seconds=seconds, notes=notes)
-
-
-def lens_prior(width: int, height: int) -> float:
-    """Focal length (px) of a photo of unknown lens: the image diagonal (CLIFF's convention, a
-    53-degree diagonal field of view, about a 43 mm lens on full frame)."""
-    return float(math.hypot(width, height))
 
 
 def _as_photo(image, name: str) -> Photo:
