@@ -76,8 +76,8 @@ def test_exif_orientation_is_applied(capsys, photos, tiny_models, tmp_path):
     code, _ = run_predict(capsys, photos / "astronaut_rotated.jpg", "--tz", tiny_models["tz"],
                           "--pose", tiny_models["pose"], "--out", out)
     assert code == 0
-    overlay = Image.open(out / "astronaut_rotated_overlay.png")  # the photo, then the side view beside it
-    assert overlay.size[0] == pytest.approx(1.5 * overlay.size[1], rel=0.1)  # upright: square as shot
+    overlay = Image.open(out / "astronaut_rotated_overlay.png")  # photo, shaded mesh, side view
+    assert overlay.size[0] == pytest.approx(13 / 6 * overlay.size[1], rel=0.1)  # upright: square as shot
     assert json.loads((out / "astronaut_rotated.json").read_text())["image_size"] == [512, 512]
 
 

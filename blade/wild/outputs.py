@@ -10,6 +10,7 @@ import numpy as np
 
 from bedlamcc.atomic import atomic_write_bytes
 from bedlamcc.raster import rasterize_mask
+from bedlamcc.shade import blend_over, shade_mesh
 from bedlamcc.skeleton import JOINT_PARENTS
 
 
@@ -75,19 +76,35 @@ def draw_side_view(ax, prediction) -> None:
     ax.tick_params(labelsize=6)
 
 
+def draw_shaded(ax, rgb: np.ndarray, prediction, title: str | None = None) -> None:
+    """The solved mesh shaded (:func:`bedlamcc.shade.shade_mesh`) over the photo with the solved
+    camera, and the person mask's outline (white, dashed): where the body and limbs lie."""
+    height, width = rgb.shape[:2]
+    shaded, covered = shade_mesh(prediction.vertices_cam, prediction.faces, prediction.K, height, width)
+    ax.imshow(blend_over(rgb, shaded, covered))
+    ax.contour(prediction.mask, levels=[0.5], colors="white", linewidths=0.8, linestyles="dashed")
+    ax.set_xlim(-0.5, width - 0.5)
+    ax.set_ylim(height - 0.5, -0.5)
+    ax.set_title(title or f"{prediction.name}: mesh, f {prediction.f_px:.0f} px", fontsize=8)
+    ax.axis("off")
+
+
 def overlay_figure(rgb: np.ndarray, prediction):
-    """The photo with the prediction drawn over it (:func:`draw_prediction`) and the side view."""
+    """Three panels: the photo with the fit's outlines and skeleton (:func:`draw_prediction`),
+    the shaded mesh over the photo (:func:`draw_shaded`) and the side view."""
     from matplotlib.figure import Figure
 
     height, width = rgb.shape[:2]
-    fig = Figure(figsize=(9, 6 * height / width))
-    draw_prediction(fig.add_axes([0, 0, 0.66, 0.94]), rgb, prediction)
-    draw_side_view(fig.add_axes([0.72, 0.1, 0.26, 0.8]), prediction)
+    fig = Figure(figsize=(13, 6 * height / width))
+    draw_prediction(fig.add_axes([0, 0, 0.4, 0.94]), rgb, prediction)
+    draw_shaded(fig.add_axes([0.41, 0, 0.4, 0.94]), rgb, prediction, title="shaded mesh")
+    draw_side_view(fig.add_axes([0.84, 0.1, 0.15, 0.8]), prediction)
     return fig
 
 
 def contact_sheet(items: list[tuple[np.ndarray, object]], path: Path) -> Path:
-    """Every photo of the run with its overlay and side view, in a grid."""
+    """Every photo of the run with its shaded mesh (:func:`draw_shaded`) and side view, in a
+    grid."""
     from matplotlib.figure import Figure
 
     cols = math.ceil(math.sqrt(len(items)))
@@ -98,7 +115,8 @@ def contact_sheet(items: list[tuple[np.ndarray, object]], path: Path) -> Path:
         ax.axis("off")
     for i, (rgb, prediction) in enumerate(items):
         front, side = axes[i // cols, 2 * (i % cols)], axes[i // cols, 2 * (i % cols) + 1]
-        draw_prediction(front, rgb, prediction)
+        draw_shaded(front, rgb, prediction, title=f"{prediction.name}: Tz {prediction.tz:.2f} m, "
+                    f"f {prediction.f_px:.0f} px, IoU {prediction.mask_iou_percent:.1f} %")
         side.axis("on")
         draw_side_view(side, prediction)
     fig.tight_layout()
