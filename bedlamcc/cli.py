@@ -63,20 +63,30 @@ def cmd_generate(args) -> int:
     return 0
 
 
-def dry_run(cfg, out: Path, workers: int, measure: int) -> int:
-    """Print the plan and, unless ``measure`` is 0, an estimate from a short measured render."""
-    from bedlamcc.estimate import busy_note, estimate_line, measure_rate
+MEASURES = ("quick", "full", "none")
+"""``--dry-run --measure``: quick (1/8 and 1/4 size, extrapolated), full (3 samples at the
+config's size), none (the plan only)."""
+
+
+def dry_run(cfg, out: Path, workers: int, measure: str) -> int:
+    """Print the plan and, unless ``measure`` is ``none``, a time and disk estimate."""
+    from bedlamcc.estimate import busy_note, estimate_line, measure_rate, quick_rate, quick_sizes
     from bedlamcc.plan import plan_text
 
     print(plan_text(cfg, out), flush=True)
-    if measure > 0:
-        print(f"measuring: rendering {max(2, measure)} samples of this config in a temp folder ...",
-              flush=True)
-        rate = measure_rate(cfg, measure)
-        print(f"  measured render used device {rate.device}")
-        print(estimate_line(cfg.num_samples, rate, workers))
-        if busy_note():
-            print(busy_note())
+    if measure == "none":
+        return 0
+    if measure == "quick":
+        shown = " and ".join(f"{w}x{h}" for w, h in quick_sizes(cfg.render.resolution))
+        print(f"measuring: timing samples of this config at {shown} px in a temp folder ...", flush=True)
+        rate = quick_rate(cfg)
+    else:
+        print("measuring: rendering 3 samples of this config in a temp folder ...", flush=True)
+        rate = measure_rate(cfg, 3)
+    print(f"  measured render used device {rate.device}")
+    print(estimate_line(cfg.num_samples, rate, workers))
+    if busy_note():
+        print(busy_note())
     return 0
 
 
@@ -203,8 +213,10 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--dry-run", action="store_true", help="render nothing: print the plan "
                      "(samples per split, shards, render settings, what --out holds) and a time "
                      "and disk estimate")
-    gen.add_argument("--measure", type=int, default=3, metavar="N", help="with --dry-run: "
-                     "samples rendered to measure the rate (the first is not timed; 0: no estimate)")
+    gen.add_argument("--measure", choices=MEASURES, default="quick", help="with --dry-run: how the "
+                     "rate is measured: quick (samples at 1/8 and 1/4 of the size, extrapolated; "
+                     "about 10 s), full (3 samples at the config's size, the first untimed), none "
+                     "(the plan only)")
     gen.set_defaults(func=cmd_generate)
 
     con = command("config", "print a preset's resolved config as YAML, every key commented")

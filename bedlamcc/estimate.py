@@ -2,6 +2,11 @@
 (``bedlamcc generate --dry-run`` measures one; large real runs print the estimate line after
 their first shard). What the run would render is ``bedlamcc.plan``.
 
+Two measurements: :func:`quick_rate` times a sample at 1/8 and 1/4 of the config's width and
+height and extrapolates linearly in the pixel count (a fixed part per sample plus a part per
+pixel: path tracing, denoising and encoding all scale with the pixels), in about ten seconds
+whatever the resolution; :func:`measure_rate` renders whole samples at the config's size.
+
 Rates are per render worker: ``seconds_per_sample`` is wall time of one worker, so a dataset
 costs ``num_samples × seconds_per_sample`` worker-seconds however it is split.
 """
@@ -54,6 +59,52 @@ def measure_rate(cfg: DatasetConfig, samples: int = 3) -> RenderRate:
         first = decode_sample(next(iter_raw_samples(Path(folder) / records[0]["path"])))
         rate.device = first["labels"].render.get("device")
     return rate
+
+
+QUICK_SCALE = 1 / 8
+"""The quick measurement renders at 1/8 and 1/4 of the config's width and height ..."""
+QUICK_MIN_SIDE = 16
+"""... px, or, for small images, with the shorter side at 16 and 32 px (two distinct sizes)."""
+
+
+def quick_sizes(resolution: list[int] | tuple[int, int]) -> list[tuple[int, int]]:
+    """The two ``(width, height)`` the quick measurement renders for ``resolution``, in the
+    config's aspect ratio."""
+    width, height = resolution
+    small = max(QUICK_SCALE, QUICK_MIN_SIDE / min(width, height))
+    return [(max(1, round(width * s)), max(1, round(height * s))) for s in (small, 2 * small)]
+
+
+def extrapolate(rows: list[dict], key: str, pixels: int) -> float:
+    """The line through two measured ``(pixels, rows[i][key])`` points, at ``pixels``, with
+    neither its intercept nor its slope below zero (timing noise cannot make a sample free)."""
+    (p1, y1), (p2, y2) = ((r["pixels"], r[key]) for r in rows)
+    slope = max(0.0, (y2 - y1) / (p2 - p1)) if p2 != p1 else 0.0
+    intercept = max(0.0, y1 - slope * p1)
+    return intercept + slope * pixels
+
+
+QUICK_SAMPLES = 3
+"""Samples timed at each size by the quick measurement (after an untimed first one)."""
+
+
+def quick_rate(cfg: DatasetConfig, samples: int = QUICK_SAMPLES) -> RenderRate:
+    """The rate of ``cfg`` extrapolated from ``samples`` samples rendered at each of
+    :func:`quick_sizes` in one render process (see the module docstring): time linearly in
+    the pixel count; image bytes in proportion to it from the larger size (an upper bound:
+    larger images compress better), label bytes as measured."""
+    from bedlamcc.executors import run_timing
+
+    sizes = quick_sizes(cfg.render.resolution)
+    rows = run_timing(cfg, sizes, samples)
+    pixels = cfg.render.resolution[0] * cfg.render.resolution[1]
+    larger = rows["rows"][-1]
+    size = larger["image_bytes"] * pixels / larger["pixels"] + larger["label_bytes"]
+    shown = " and ".join(f"{w}x{h}" for w, h in sizes)
+    return RenderRate(extrapolate(rows["rows"], "wall_s", pixels), size, samples * len(sizes),
+                      f"extrapolated from {samples} samples timed at {shown} px here "
+                      f"(--measure full renders at {cfg.render.resolution[0]}x{cfg.render.resolution[1]})",
+                      rows["device"])
 
 
 def duration_text(seconds: float) -> str:

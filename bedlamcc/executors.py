@@ -99,6 +99,30 @@ def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], worke
     return records
 
 
+def _time_sizes_job(job: tuple[dict, list, int]) -> dict:
+    _drop_blender_script_paths()
+    from bedlamcc.render.timing import time_sizes
+    return time_sizes(*job)
+
+
+def run_timing(cfg: DatasetConfig, sizes: list[tuple[int, int]], samples: int) -> dict:
+    """:func:`bedlamcc.render.timing.time_sizes` of ``cfg`` in one spawned render process (bpy
+    is imported there, not here), with the run's scratch folder as its temp folder."""
+    context = multiprocessing.get_context("spawn")
+    with run_scratch() as scratch:
+        with _sigint_blocked():
+            pool = context.Pool(1, initializer=_init_worker, initargs=(None, str(scratch)))
+        try:
+            result = pool.apply(_time_sizes_job, ((config_record(cfg), sizes, samples),))
+            pool.close()
+        except BaseException:
+            pool.terminate()
+            raise
+        finally:
+            pool.join()
+    return result
+
+
 def _collect(pool, jobs: list, progress_queue, total: int, show_progress: bool,
              on_record=None) -> list[dict]:
     """Run ``jobs`` on ``pool`` and return their records, updating a progress bar of ``total``;

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import importlib
 
-BENCHMARKS = (("bench_cli", []), ("bench_bodies", []), ("bench_body_layer", []), ("bench_pose", []),
+BENCHMARKS = (("bench_cli", []), ("bench_dry_run", []), ("bench_bodies", []), ("bench_body_layer", []), ("bench_pose", []),
               ("bench_camera", []), ("bench_evaluate", ["--quick"]), ("bench_tz", []), ("bench_render", []), ("bench_quality", ["--quick"]),
               ("bench_render_updates", []),
               ("bench_soak", ["--quick"]))

@@ -113,7 +113,7 @@ def test_a_reversed_band_is_one_line():
 ])
 def test_issue_31_cases_through_the_cli(capsys, tmp_path, override, key, words):
     args = ["generate", "--config", "quickstart", "--set", override, "--out", str(tmp_path / "out"),
-            "--quiet", "--dry-run", "--measure", "0"]
+            "--quiet", "--dry-run", "--measure", "none"]
     assert bedlamcc_main(args) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err

@@ -12,7 +12,7 @@ from bedlamcc.cli import build_parser
 from bedlamcc.cli import main as bedlamcc_main
 from bedlamcc.config.dataset import DatasetConfig, load_config
 from bedlamcc.errors import ConfigError
-from bedlamcc.estimate import RenderRate, estimate_line, first_shard_announcer
+from bedlamcc.estimate import RenderRate, estimate_line, extrapolate, first_shard_announcer, quick_sizes
 from bedlamcc.plan import plan_text
 from tests.helpers import requires_bpy
 
@@ -64,6 +64,16 @@ def test_paper_estimate_says_worker_days_and_terabytes():
     """The paper preset's measured rate (512², 64 spp: 22.9 s, ~490 KB per sample)."""
     line = estimate_line(2_000_000, RenderRate(22.9, 490e3, 2, "measured"), workers=100)
     assert "530 worker-days" in line and "980 GB" in line and "5.3 days on 100 workers" in line
+
+
+def test_the_quick_measurement_renders_two_smaller_sizes_and_extrapolates_in_pixels():
+    assert quick_sizes([512, 512]) == [(64, 64), (128, 128)]
+    assert quick_sizes([1280, 720]) == [(160, 90), (320, 180)]  # the aspect ratio kept
+    assert quick_sizes([64, 64]) == [(16, 16), (32, 32)]  # small images: still two distinct sizes
+    rows = [{"pixels": 64 * 64, "wall_s": 0.2}, {"pixels": 128 * 128, "wall_s": 0.5}]
+    assert extrapolate(rows, "wall_s", 512 * 512) == pytest.approx(0.1 + 0.3 / (128**2 - 64**2) * 512**2)
+    noisy = [{"pixels": 100, "wall_s": 0.5}, {"pixels": 400, "wall_s": 0.4}]  # noise, not a law
+    assert extrapolate(noisy, "wall_s", 10_000) == pytest.approx(0.5)
 
 
 def test_plan_lists_splits_shards_and_render_settings(tmp_path):
@@ -127,9 +137,11 @@ def test_quiet_generate_prints_only_the_summary_and_dry_run_renders_nothing(tmp_
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert [line.split(" ")[0] for line in lines] == ["rendered", "samples", "manifest:"], result.stdout
-    dry = subprocess.run([*args, "--num-samples", "30", "--dry-run", "--measure", "2"],
+    dry = subprocess.run([*args, "--num-samples", "30", "--dry-run", "--workers", "3"],
                          capture_output=True, text=True)
     assert dry.returncode == 0, dry.stderr
     assert "Warp" not in dry.stdout and "1 of 15 shards complete (grown from 3 samples); 14 to render" in dry.stdout
     assert "estimate for 30 samples" in dry.stdout and "measured render used device CPU" in dry.stdout
+    assert "extrapolated from 3 samples timed at 16x16 and 32x32 px" in dry.stdout
+    assert "on 3 workers with their own cores" in dry.stdout
     assert DatasetConfig.model_validate(yaml.safe_load((out / "dataset.yaml").read_text())).num_samples == 3
