@@ -28,8 +28,9 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(PY) -m ruff check .
 
+# Up to 4 test processes (pytest-xdist; "auto" is one per core); the Ray tests share one.
 test: lint
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadgroup
 
 # No Blender renders, no slow checks: the quick loop while editing.
 test-fast: $(STAMP)

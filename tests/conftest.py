@@ -12,12 +12,24 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import pytest
 
 from bedlamcc.bodies import BodyConfig, make_body_model
 from bedlamcc.bodies.synthetic_smplx import write_synthetic_smplx
 
 RENDERING_FIXTURES = {"tiny_dataset", "tiny_models"}
+
+
+def pytest_configure(config):
+    """Under pytest-xdist (``make test`` runs ``-n``), the controller builds Anny's cache once,
+    in a subprocess, before the workers start: two workers building it at once would each
+    write the same ~800 MB files, and one could read the other's half-written file."""
+    if getattr(config, "workerinput", None) is None and getattr(config.option, "numprocesses", None):
+        subprocess.run([sys.executable, "-c", "from bedlamcc.bodies.anny_backend import load_anny; load_anny()"],
+                       check=True)
 
 
 @pytest.hookimpl(tryfirst=True)

@@ -30,6 +30,8 @@ import pytest
 from tests.helpers import TINY_RENDER as TINY
 from tests.helpers import requires_bpy
 
+pytestmark = pytest.mark.xdist_group("ray")  # one Ray test at a time (make test's -n workers)
+
 PARTIAL = re.compile(r"^\.shard-[0-9]+\.tar\.partial-.+-(?P<pid>[0-9]+)$")
 RUN_TIMEOUT_S = 300
 

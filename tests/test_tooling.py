@@ -143,6 +143,7 @@ def test_sliced_and_merged_equals_local(tiny_dataset, tmp_path):
     assert verify_dataset(merged, mask_every=0, show_progress=False).ok
 
 
+@pytest.mark.xdist_group("ray")  # one Ray test at a time (make test's -n workers)
 def test_ray_generation_equals_local(tiny_dataset, tmp_path):
     pytest.importorskip("ray")
     out = tmp_path / "ray"
