@@ -23,6 +23,7 @@ _PUBLIC = {
     "decode_sample": "bedlamcc.shards",
     "webdataset_decoders": "bedlamcc.wds", "sample_labels": "bedlamcc.wds",
     "SampleLabels": "bedlamcc.labels", "CameraLabels": "bedlamcc.labels",
+    "Lens": "bedlamcc.lens", "project": "bedlamcc.lens",
     "JOINT_NAMES": "bedlamcc.skeleton", "PART_NAMES": "bedlamcc.skeleton",
     "verify_dataset": "bedlamcc.inspect.verify", "dataset_stats": "bedlamcc.inspect.stats",
     "write_preview": "bedlamcc.inspect.preview", "merge_datasets": "bedlamcc.merge",

@@ -45,6 +45,10 @@ class CameraLabels:
     focal_jitter: f / f_dolly. azimuth_retries: placement retries taken to clear the body
     (each turns the azimuth by 137.5° and raises the camera; after 16 the distance grows, so
     ``distance`` is the radius used, 0 retries meaning exactly the drawn camera).
+    lens: the fisheye of the sample (``bedlamcc.lens.Lens.record``); absent (None) for the
+    pinhole, whose samples are stored exactly as before lenses existed. Under a fisheye, ``K``
+    holds the principal point and the lens's scale at the centre (``bedlamcc.lens.focal_px``):
+    project with ``bedlamcc.lens.project``, never with ``K`` alone.
     """
 
     K: list[list[float]]
@@ -63,6 +67,7 @@ class CameraLabels:
     aim_noise: list[float]
     focal_jitter: float
     azimuth_retries: int = 0
+    lens: dict | None = None
 
 
 @dataclass
@@ -102,6 +107,8 @@ class SampleLabels:
         data = {f.name: getattr(self, f.name) for f in fields(self)
                 if f.name not in ARRAY_FIELDS + FLAG_FIELDS}
         data["camera"] = asdict(self.camera)
+        if data["camera"]["lens"] is None:  # the pinhole: stored as before lenses existed
+            del data["camera"]["lens"]
         return data
 
     def to_files(self) -> tuple[bytes, bytes]:
@@ -195,6 +202,21 @@ class SampleLabels:
     @property
     def K(self) -> np.ndarray:
         return np.asarray(self.camera.K, np.float64)
+
+    @property
+    def lens(self):
+        """The sample's :class:`bedlamcc.lens.Lens` (the pinhole for samples without one)."""
+        from bedlamcc.lens import Lens
+
+        return Lens.from_record(self.camera.lens)
+
+    def project(self, points_cam) -> tuple[np.ndarray, np.ndarray]:
+        """Pixels (N, 2) of camera points (N, 3) m under this sample's camera and lens, and
+        whether each is valid (N,) bool (in front of a pinhole, inside a fisheye's field):
+        ``labels.project(labels.joints_cam)[0]`` is ``labels.joints_2d``."""
+        from bedlamcc.lens import project
+
+        return project(points_cam, self.lens, self.K, self.image_size)
 
     @property
     def R(self) -> np.ndarray:

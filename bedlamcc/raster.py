@@ -124,30 +124,45 @@ def _covered_pixels(xs, ys, H, W):
         yield f, yy * W + x, (a * x + b * yy + c).T
 
 
-def _drawable(vertices_cam, faces, K):
+def _drawable(vertices_cam, faces, K, lens=None, size=None):
     """Project and keep the faces in front of the camera with non-zero image area.
 
-    Returns ``(v (V, 3), keep (F',) face indices, xs, ys (3, F') px)``.
+    Under a fisheye ``lens`` (bedlamcc.lens; ``size`` = (W, H)) the vertices are projected with
+    it and a face is kept when its three vertices lie inside the lens's field; its edges are
+    drawn straight between them (on a body mesh a face spans a few pixels, where the lens's
+    curvature is far below one). Returns ``(v (V, 3), keep (F',) face indices, xs, ys (3, F')
+    px)``.
     """
     v = np.asarray(vertices_cam, np.float64)
     corners = np.ascontiguousarray(np.asarray(faces, np.int64).T)
-    xs, ys = _corners(project(v, np.asarray(K, np.float64)), corners)
-    area2, visible = _face_tests(xs, ys, v[:, 2], corners)
+    if lens is None or lens.is_pinhole:
+        xs, ys = _corners(project(v, np.asarray(K, np.float64)), corners)
+        area2, visible = _face_tests(xs, ys, v[:, 2], corners)
+    else:
+        from bedlamcc.lens import project as project_lens
+
+        uv, valid = project_lens(v, lens, K, size)
+        xs, ys = _corners(uv, corners)
+        area2 = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0])
+        visible = valid[corners[0]] & valid[corners[1]] & valid[corners[2]]
     keep = np.flatnonzero(visible & (np.abs(area2) > 1e-12))
     return v, keep, np.take(xs, keep, axis=1), np.take(ys, keep, axis=1)
 
 
-def rasterize_faces(vertices_cam, faces, K, H, W):
+def rasterize_faces(vertices_cam, faces, K, H, W, lens=None):
     """Exact z-buffered rasterisation.
 
-    vertices_cam (V, 3) m, camera frame; faces (F, 3); K (3, 3) px.  A pixel is covered by a face
-    when its centre lies inside or on the projected triangle; depth is interpolated
-    perspective-correctly and the nearest face wins.
-    Returns ``face_id`` (H, W) int64 (-1 = background) and ``bary`` (H, W, 3) float64, the
-    screen-space barycentric weights of the winning face's vertices.
+    vertices_cam (V, 3) m, camera frame; faces (F, 3); K (3, 3) px; ``lens`` a fisheye
+    (bedlamcc.lens) or None (the pinhole).  A pixel is covered by a face when its centre lies
+    inside or on the projected triangle; depth is interpolated perspective-correctly (under a
+    fisheye: the inverse distance along the ray, interpolated linearly) and the nearest face
+    wins.  Returns ``face_id`` (H, W) int64 (-1 = background) and ``bary`` (H, W, 3) float64,
+    the screen-space barycentric weights of the winning face's vertices.
     """
-    v, keep, xs, ys = _drawable(vertices_cam, faces, K)
-    inv_z = 1.0 / v[np.asarray(faces, np.int64)[keep], 2]
+    v, keep, xs, ys = _drawable(vertices_cam, faces, K, lens, (W, H))
+    corner_points = v[np.asarray(faces, np.int64)[keep]]
+    inv_z = 1.0 / (corner_points[..., 2] if lens is None or lens.is_pinhole
+                   else np.linalg.norm(corner_points, axis=-1))
     best = np.full(H * W, -np.inf)
     face_id = np.full(H * W, -1, np.int64)
     bary = np.zeros((H * W, 3))
@@ -164,10 +179,10 @@ def rasterize_faces(vertices_cam, faces, K, H, W):
     return face_id.reshape(H, W), bary.reshape(H, W, 3)
 
 
-def rasterize_mask(vertices_cam, faces, K, H, W):
+def rasterize_mask(vertices_cam, faces, K, H, W, lens=None):
     """Hard person mask (H, W) bool: pixels whose centre lies in a projected face in front of
     the camera (the coverage of :func:`rasterize_faces`, without the z-buffer)."""
-    return _coverage(*_drawable(vertices_cam, faces, K)[2:], H, W).reshape(H, W)
+    return _coverage(*_drawable(vertices_cam, faces, K, lens, (W, H))[2:], H, W).reshape(H, W)
 
 
 def rasterize_parts(vertices_cam, faces, K, H, W, vertex_part):

@@ -14,6 +14,7 @@ import numpy as np
 from bedlamcc.bodies import JOINT_NAMES, SPINE_CHAIN, BodyMesh, BodySample
 from bedlamcc.config.dataset import ConfigError, DatasetConfig
 from bedlamcc.labels import CameraLabels
+from bedlamcc.lens import Lens, focal_px
 from bedlamcc.sampling import (
     aim_noise_vector,
     intrinsics_from_focal_mm,
@@ -182,14 +183,25 @@ def camera_candidate(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, turn:
     noise = aim_noise_vector(np.asarray(draw.noise_unit), cam.target.noise, distance)
     rotation = look_at(location, target + noise)
     width, height = cfg.render.resolution
+    lens = lens_of(cam)
     K = intrinsics_from_focal_mm(draw.f_mm, cam.sensor_mm, width, height)
+    if not lens.is_pinhole:  # the fisheye's own scale; the pinhole's K stays bit for bit
+        K[0, 0] = K[1, 1] = focal_px(lens, draw.f_mm, (width, height))
     return CameraLabels(
         K=K.tolist(), R=rotation.tolist(), t=(-rotation @ location).tolist(),
         location=location.tolist(), f_px=float(K[0, 0]), f_mm=draw.f_mm,
         sensor_mm=cam.sensor_mm, distance=float(distance), azimuth_deg=float(azimuth_deg),
         polar_deg=float(np.degrees(polar)), target_bone=bone, target_bone_drawn=draw.target_bone,
         target_world=target.tolist(), aim_noise=noise.tolist(),
-        focal_jitter=draw.focal_jitter, azimuth_retries=turn)
+        focal_jitter=draw.focal_jitter, azimuth_retries=turn,
+        lens=None if lens.is_pinhole else lens.record())
+
+
+def lens_of(cam) -> Lens:
+    """The :class:`bedlamcc.lens.Lens` of a camera config (``camera.lens``)."""
+    spec = cam.lens
+    return Lens(model=spec.model, fov_deg=spec.fov_deg, f_mm=spec.f_mm,
+                polynomial=tuple(spec.polynomial), sensor_mm=cam.sensor_mm)
 
 
 def bones_towards_pelvis(bone: str) -> list[str]:

@@ -44,15 +44,26 @@ NEIGHBOURHOODS = joint_neighbourhoods(JOINT_PARENTS, PART_NAMES, JOINT_NAMES)
 
 
 def joint_flags(joints_cam: np.ndarray, joints_2d: np.ndarray, image_size, depth: np.ndarray,
-                seg: np.ndarray, neighbourhoods: list[set[int]] = NEIGHBOURHOODS
+                seg: np.ndarray, neighbourhoods: list[set[int]] = NEIGHBOURHOODS, lens=None
                 ) -> dict[str, np.ndarray]:
     """``{"in_front", "in_image", "visible"}``, each (J,) bool, for joints (J, 3) in camera
-    coordinates (m) and their projections (J, 2) px, against the rendered planar depth (H, W)
-    metres (0 off the person) and segmentation (H, W) (0 background, part id + 1)."""
+    coordinates (m) and their projections (J, 2) px, against the rendered depth (H, W) metres
+    (0 off the person) and segmentation (H, W) (0 background, part id + 1).
+
+    Under a fisheye ``lens`` (bedlamcc.lens; None: the pinhole) ``in_front`` means inside the
+    lens's field and more than ``MIN_DEPTH_M`` from the camera, and depths are distances along
+    the ray, as its depth pass measures them."""
     width, height = image_size
-    z = np.asarray(joints_cam, np.float64)[:, 2]
+    points = np.asarray(joints_cam, np.float64)
     uv = np.asarray(joints_2d, np.float64)
-    in_front = z > MIN_DEPTH_M
+    if lens is None or lens.is_pinhole:
+        z = points[:, 2]
+        in_front = z > MIN_DEPTH_M
+    else:
+        from bedlamcc.lens import depth_along, project
+
+        z = depth_along(points, lens)
+        in_front = project(points, lens, np.eye(3), image_size)[1] & (z > MIN_DEPTH_M)
     inside = (uv[:, 0] >= -0.5) & (uv[:, 0] < width - 0.5) & (uv[:, 1] >= -0.5) & (uv[:, 1] < height - 0.5)
     in_image = in_front & inside
     visible = in_image.copy()

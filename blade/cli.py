@@ -350,6 +350,7 @@ def run_solve_camera(args: argparse.Namespace) -> int:
 
     from bedlamcc.shards import iter_samples, load_manifest, load_topology
     from blade.camera.evaluate import solve_dataset, write_report
+    from blade.data.sources import require_pinhole
 
     data = Path(args.data)
     from blade.tz.source import tz_resolver
@@ -357,7 +358,9 @@ def run_solve_camera(args: argparse.Namespace) -> int:
     tz_source = tz_resolver(args.tz)  # a bad --tz fails before the dataset is read
     out = _camera_out(args)
     topology = load_topology(data)
-    splits = load_manifest(data)["splits"]
+    manifest = load_manifest(data)
+    require_pinhole(manifest, data)
+    splits = manifest["splits"]
     count = splits.get(args.split, 0)
     if count == 0:
         raise DatasetError(f"{data}: the {args.split!r} split has no samples to solve (splits: {splits})")

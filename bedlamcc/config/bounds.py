@@ -85,6 +85,12 @@ MM_PER_M = Limit(1.0, 200.0, "mm/m", "dolly zoom (paper: 15): 1 is wider than 17
                  "200 a 2 m lens at 10 m")
 JITTER = Limit(0.1, 10.0, "x", "factor on the dolly-zoom focal length: 10 either way makes the "
                "person 10 times larger or smaller than framed")
+FISHEYE_FOV = Limit(10.0, 360.0, "degrees", "a fisheye's full field of view: 180 sees the half "
+                    "space in front, body-worn cameras 180-220, 360 every direction")
+FISHEYE_MM = Limit(0.01, 100.0, "mm", "equisolid fisheye focal length (Blender's range; real fisheyes "
+                   "4.5-16 mm on 36 mm)")
+POLYNOMIAL = Limit(-10.0, 10.0, "rad/mm^k", "coefficient of theta(r) = -(k0 + k1 r + ... + k4 r^4), r in "
+                   "mm (Blender's default lens: k1 = -0.0193)")
 # light
 SKY = Limit(0.0, 100.0, "x", "factor on the HDRI as captured (1); 0 is a dark sky, "
             "100 over-exposes every sky")

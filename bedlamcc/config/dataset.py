@@ -106,6 +106,30 @@ class FocalConfig(Strict):
                                             "factors (1 = none)")
 
 
+class LensConfig(Strict):
+    """The lens (bedlamcc.lens): the pinhole, with the drawn dolly-zoom focal length, or a
+    fisheye of fixed parameters (Cycles' panoramic cameras); depth under a fisheye is the
+    distance along the ray."""
+
+    model: Literal["pinhole", "fisheye_equidistant", "fisheye_equisolid", "fisheye_polynomial"] = Field(
+        "pinhole", description="pinhole (focal from camera.focal), fisheye_equidistant (r = theta / fov "
+        "x the image side), fisheye_equisolid (r = 2 f sin(theta/2)) or fisheye_polynomial "
+        "(theta = -(k0 + k1 r + ... + k4 r^4), r in mm)")
+    fov_deg: bounded(B.FISHEYE_FOV) = Field(180.0, description="fisheye: full field of view, degrees "
+                                           "(nothing beyond it is rendered)")
+    f_mm: bounded(B.FISHEYE_MM) = Field(10.5, description="fisheye_equisolid: focal length, mm")
+    polynomial: tuple[bounded(B.POLYNOMIAL), bounded(B.POLYNOMIAL), bounded(B.POLYNOMIAL),
+                      bounded(B.POLYNOMIAL), bounded(B.POLYNOMIAL)] = Field(
+        (0.0, -0.0193, 0.0, 0.0, 0.0), description="fisheye_polynomial: k0..k4 (radians, r in mm "
+        "on the sensor); k1 must be negative")
+
+    @model_validator(mode="after")
+    def _polynomial_turns_outwards(self) -> "LensConfig":
+        if self.model == "fisheye_polynomial" and self.polynomial[1] >= 0:
+            raise ValueError(f"polynomial k1 must be negative (theta grows with r as -k1 r), got {self.polynomial[1]:g}")
+        return self
+
+
 class CameraConfig(Strict):
     """Camera on a sphere around the pelvis; angles in degrees, polar measured from +Z (up)."""
 
@@ -121,6 +145,7 @@ class CameraConfig(Strict):
         "least pelvis depth Tz, m (the aim moves down the spine until it holds)"))
     target: TargetConfig = Field(default_factory=TargetConfig)
     focal: FocalConfig = Field(default_factory=FocalConfig)
+    lens: LensConfig = Field(default_factory=LensConfig)
 
     @model_validator(mode="after")
     def _clearance_within_reach(self) -> "CameraConfig":

@@ -37,6 +37,14 @@ def draw_skeleton(ax, labels) -> None:
                linewidths=0.6)
 
 
+def lens_text(labels) -> str:
+    """``f 8.9 mm`` for a pinhole sample; the model and field of view for a fisheye."""
+    lens = labels.lens
+    if lens.is_pinhole:
+        return f"f {labels.camera.f_mm:.1f} mm"
+    return f"{lens.model.replace('fisheye_', 'fisheye ')} {lens.fov_deg:.0f}°"
+
+
 def draw_tile(ax, sample: dict, faces: np.ndarray) -> None:
     labels = sample["labels"]
     ax.imshow(sample["rgb"])
@@ -44,7 +52,7 @@ def draw_tile(ax, sample: dict, faces: np.ndarray) -> None:
     draw_skeleton(ax, labels)
     ax.set_xlim(-0.5, labels.image_size[0] - 0.5)
     ax.set_ylim(labels.image_size[1] - 0.5, -0.5)
-    ax.text(2, 2, f"{labels.key} {labels.split}\nTz {labels.tz:.2f} m\nf {labels.camera.f_mm:.1f} mm",
+    ax.text(2, 2, f"{labels.key} {labels.split}\nTz {labels.tz:.2f} m\n{lens_text(labels)}",
             color="white", fontsize=6, va="top",
             bbox={"facecolor": "black", "alpha": 0.5, "pad": 1, "linewidth": 0})
     ax.axis("off")

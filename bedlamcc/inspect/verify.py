@@ -59,9 +59,9 @@ class VerifyReport:
 
 
 def projected_mask(labels, faces: np.ndarray) -> np.ndarray:
-    """The label mesh rasterised with the stored camera (bool (H, W))."""
+    """The label mesh rasterised with the stored camera and lens (bool (H, W))."""
     width, height = labels.image_size
-    return rasterize_mask(labels.vertices_cam(), faces, labels.K, height, width)
+    return rasterize_mask(labels.vertices_cam(), faces, labels.K, height, width, labels.lens)
 
 
 def mask_iou_fraction(a: np.ndarray, b: np.ndarray) -> float:
@@ -75,7 +75,7 @@ def flag_problems(sample: dict) -> list[str]:
     if labels.joints_visible is None:  # schema 1.0: no flags stored
         return []
     expected = joint_flags(labels.joints_cam, labels.joints_2d, labels.image_size,
-                           sample["depth"], sample["seg"])
+                           sample["depth"], sample["seg"], lens=labels.lens)
     return [f"{name} disagrees with the arrays and passes at joints "
             f"{np.flatnonzero(np.asarray(getattr(labels, name)) != expected[flag]).tolist()}"
             for name, flag in (("joints_in_front", "in_front"), ("joints_in_image", "in_image"),

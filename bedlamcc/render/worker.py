@@ -27,6 +27,7 @@ import numpy as np
 
 from bedlamcc.config.dataset import RenderConfig
 from bedlamcc.labels import CameraLabels
+from bedlamcc.lens import CYCLES_PANORAMA_TYPES, Lens
 from bedlamcc.render.materials import apply_appearance
 from bedlamcc.render.passes import RenderedImages, images_from_channels, read_exr_channels
 from bedlamcc.render.scene import build_base_scene
@@ -79,6 +80,8 @@ class BlenderRenderer:
         obj.matrix_world = blender_camera_matrix(R, self._turn @ np.asarray(camera.location))
         obj.data.lens = camera.f_mm
         obj.data.sensor_width = camera.sensor_mm
+        if camera.lens is not None:
+            set_fisheye(obj.data, Lens.from_record(camera.lens))
 
     def set_frame(self, lighting: dict) -> None:
         """The scene frame of this sample (see the module docstring): ``Rz(hdri_rotation)`` with
@@ -155,3 +158,14 @@ class BlenderRenderer:
 
     def close(self) -> None:
         self._tmp.cleanup()
+
+
+def set_fisheye(data: bpy.types.Camera, lens: Lens) -> None:
+    """Blender's panoramic camera for a fisheye ``lens`` (bedlamcc.lens: the same model and
+    parameters the labels project with)."""
+    data.type = "PANO"
+    data.panorama_type = CYCLES_PANORAMA_TYPES[lens.model]
+    data.fisheye_fov = float(np.radians(lens.fov_deg))
+    data.fisheye_lens = lens.f_mm
+    for i, k in enumerate(lens.polynomial):
+        setattr(data, f"fisheye_polynomial_k{i}", float(k))

@@ -13,6 +13,19 @@ import numpy as np
 from bedlamcc import shards
 
 
+def require_pinhole(manifest: dict, data_dir: Path) -> None:
+    """Raise a one-line DatasetError when the dataset of ``manifest`` was rendered with a
+    fisheye (``camera.lens``): every network, metric and camera solver of blade projects with
+    the pinhole's ``K``, which a fisheye sample's ``K`` only approximates at the centre."""
+    from bedlamcc.errors import DatasetError
+
+    model = manifest.get("config", {}).get("camera", {}).get("lens", {}).get("model", "pinhole")
+    if model != "pinhole":
+        raise DatasetError(f"{data_dir}: rendered with camera.lens.model {model}; blade trains and "
+                           "evaluates on pinhole cameras only (K projects its labels): use a dataset "
+                           "generated with camera.lens.model pinhole")
+
+
 class SampleSource(Protocol):
     """Where samples come from: units (shards) of records, decoded lazily."""
 
@@ -32,7 +45,8 @@ class ShardSource:
 
     def __init__(self, data_dir: str | Path):
         self.data_dir = Path(data_dir)
-        shards.load_manifest(self.data_dir)  # fails early, naming the folder, if it is no dataset
+        # fails early, naming the folder, if it is no dataset or not one blade can read
+        require_pinhole(shards.load_manifest(self.data_dir), self.data_dir)
 
     def units(self, split: str) -> list[Path]:
         return shards.shard_paths(self.data_dir, split)

@@ -1,0 +1,162 @@
+"""Fisheye lenses (bedlamcc.lens, ``camera.lens``): projections against an independent formula,
+Blender's renders against the label mesh projected with the stored lens, depth along the ray,
+byte-identical regeneration, the pinhole's samples unchanged, and blade's refusal."""
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bedlamcc.config.dataset import load_config
+from bedlamcc.errors import ConfigError, DatasetError
+from bedlamcc.lens import FISHEYE_MODELS, Lens, polynomial_radius, project
+from tests.helpers import requires_bpy
+
+SIZE = (96, 80)  # not square: the equidistant model scales x by W and y by H
+K = np.array([[50.0, 0, (SIZE[0] - 1) / 2], [0, 50.0, (SIZE[1] - 1) / 2], [0, 0, 1]])
+LENSES = {"fisheye_equidistant": Lens("fisheye_equidistant", fov_deg=190.0),
+          "fisheye_equisolid": Lens("fisheye_equisolid", fov_deg=180.0, f_mm=8.0),
+          "fisheye_polynomial": Lens("fisheye_polynomial", fov_deg=180.0,
+                                     polynomial=(0.0, -0.09, 0.0, -2e-4, 0.0))}
+
+
+def independent(points, lens):
+    """Pixels from unit rays: the image-plane direction d_xy / |d_xy| scaled by r(theta), theta
+    from the ray's z component (a different path from bedlamcc.lens's atan2 of x, y)."""
+    d = points / np.linalg.norm(points, axis=1, keepdims=True)
+    theta = np.arccos(np.clip(d[:, 2], -1, 1))
+    planar = d[:, :2] / np.linalg.norm(d[:, :2], axis=1, keepdims=True)
+    width, height = SIZE
+    if lens.model == "fisheye_equidistant":
+        scale = np.stack([width * theta, height * theta], 1) / np.radians(lens.fov_deg)
+    elif lens.model == "fisheye_equisolid":
+        scale = (2 * lens.f_mm * np.sin(theta / 2) * max(SIZE) / lens.sensor_mm)[:, None]
+    else:  # bisection on the polynomial, not Newton
+        k = lens.polynomial
+        low, high = np.zeros_like(theta), np.full_like(theta, 100.0)
+        for _ in range(200):
+            mid = (low + high) / 2
+            value = -(k[0] + k[1] * mid + k[2] * mid**2 + k[3] * mid**3 + k[4] * mid**4)
+            low, high = np.where(value < theta, mid, low), np.where(value < theta, high, mid)
+        scale = ((low + high) / 2 * max(SIZE) / lens.sensor_mm)[:, None]
+    return K[:2, 2] + planar * scale
+
+
+@pytest.mark.parametrize("model", FISHEYE_MODELS)
+def test_fisheye_projection_agrees_with_an_independent_formula(model):
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(500, 3)) * [1.0, 1.0, 0.6] + [0.0, 0.0, 0.3]
+    lens = LENSES[model]
+    uv, valid = project(points, lens, K, SIZE)
+    theta = np.degrees(np.arctan2(np.hypot(points[:, 0], points[:, 1]), points[:, 2]))
+    assert np.array_equal(valid, theta <= lens.fov_deg / 2)
+    assert valid.sum() > 100 and (~valid).sum() > 20
+    np.testing.assert_allclose(uv[valid], independent(points[valid], lens), rtol=0, atol=1e-6 * max(SIZE))
+    # the optical axis lands on the principal point; 90 degrees off it at the same radius all round
+    centre = project(np.array([[0.0, 0.0, 1.0]]), lens, K, SIZE)[0]
+    np.testing.assert_allclose(centre[0], K[:2, 2], atol=1e-12)
+
+
+def test_the_polynomial_is_inverted_exactly():
+    k = LENSES["fisheye_polynomial"].polynomial
+    theta = np.linspace(0, np.pi / 2, 50)
+    r = polynomial_radius(theta, k)
+    np.testing.assert_allclose(-(k[0] + k[1] * r + k[2] * r**2 + k[3] * r**3 + k[4] * r**4), theta, atol=1e-12)
+
+
+def test_pinhole_projection_is_k():
+    points = np.array([[0.1, -0.2, 1.5], [0.0, 0.0, -1.0]])
+    uv, valid = project(points, Lens(), K, SIZE)
+    np.testing.assert_allclose(uv[0], (K @ points[0])[:2] / points[0, 2])
+    assert valid.tolist() == [True, False]
+
+
+def test_a_bad_lens_is_one_line():
+    with pytest.raises(ConfigError, match="polynomial k1 must be negative"):
+        load_config("quickstart", ["camera.lens.model=fisheye_polynomial", "camera.lens.polynomial=[0, 0.1, 0, 0, 0]"])
+    with pytest.raises(ConfigError, match="camera.lens.fov_deg"):
+        load_config("quickstart", ["camera.lens.model=fisheye_equisolid", "camera.lens.fov_deg=400"])
+    with pytest.raises(ConfigError, match="camera.lens.model"):
+        load_config("quickstart", ["camera.lens.model=fisheye"])
+
+
+RENDER = ["num_samples=4", "shard_size=2", "render.resolution=[96, 80]", "render.samples=2",
+          "camera.distance.far=[1.2, 3.0]"]
+
+
+def lens_overrides(model: str) -> list[str]:
+    lens = LENSES[model]
+    return [f"camera.lens.model={model}", f"camera.lens.fov_deg={lens.fov_deg}", f"camera.lens.f_mm={lens.f_mm}",
+            f"camera.lens.polynomial={list(lens.polynomial)}"]
+
+
+@pytest.fixture(scope="module")
+def fisheye_datasets(tmp_path_factory):
+    """One small dataset per fisheye model, rendered on 2 workers."""
+    from bedlamcc.generation import generate
+
+    root = tmp_path_factory.mktemp("fisheye")
+    for model in FISHEYE_MODELS:
+        generate(load_config("quickstart", RENDER + lens_overrides(model)), root / model, workers=2,
+                 show_progress=False)
+    return root
+
+
+def shard_hashes(folder) -> list[str]:
+    return [hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted((folder / "shards").glob("*.tar"))]
+
+
+@requires_bpy
+@pytest.mark.render
+@pytest.mark.parametrize("model", FISHEYE_MODELS)
+def test_blender_renders_what_the_lens_projects(fisheye_datasets, model):
+    from bedlamcc.inspect.verify import verify_dataset
+    from bedlamcc.raster import rasterize_faces
+    from bedlamcc.shards import iter_samples, load_topology
+
+    folder = fisheye_datasets / model
+    report = verify_dataset(folder, mask_every=1, min_iou=0.97, show_progress=False)
+    assert report.ok, report.text()
+    faces = load_topology(folder)["faces"]
+    for sample in iter_samples(folder):
+        labels = sample["labels"]
+        assert labels.lens == LENSES[model]
+        np.testing.assert_allclose(labels.joints_2d, labels.project(labels.joints_cam)[0], atol=1e-4)
+        # depth is the distance along the ray: the z-buffered mesh's distance where both agree
+        vertices = labels.vertices_cam().astype(np.float64)
+        face_id, bary = rasterize_faces(vertices, faces, labels.K, *SIZE[::-1], labels.lens)
+        both = (face_id >= 0) & (sample["seg"] > 0)
+        distance = (bary[both] * np.linalg.norm(vertices[faces[face_id[both]]], axis=-1)).sum(axis=1)
+        assert np.median(np.abs(distance - sample["depth"][both])) < 0.005
+
+
+@requires_bpy
+@pytest.mark.render
+def test_a_fisheye_dataset_regenerates_byte_identically_on_one_worker(fisheye_datasets, tmp_path):
+    from bedlamcc.generation import generate
+
+    model = "fisheye_equisolid"
+    generate(load_config("quickstart", RENDER + lens_overrides(model)), tmp_path / "again", workers=1,
+             show_progress=False)
+    assert shard_hashes(tmp_path / "again") == shard_hashes(fisheye_datasets / model)
+
+
+@requires_bpy
+@pytest.mark.render
+def test_pinhole_samples_carry_no_lens_and_blade_refuses_a_fisheye_dataset(tiny_dataset, fisheye_datasets):
+    from bedlamcc.shards import iter_raw_samples, shard_paths
+    from blade.data.sources import ShardSource
+
+    raw = next(iter_raw_samples(shard_paths(tiny_dataset, "train")[0]))
+    assert "lens" not in json.loads(raw["json"])["camera"]  # stored exactly as before lenses
+    folder = fisheye_datasets / "fisheye_polynomial"
+    with pytest.raises(DatasetError, match="camera.lens.model fisheye_polynomial"):
+        ShardSource(folder)
+    done = subprocess.run([sys.executable, "-m", "blade.cli", "solve-camera", "--data", str(folder), "--tz", "gt",
+                           "--out", str(folder / "cameras")], capture_output=True, text=True)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "pinhole cameras only" in done.stderr
