@@ -182,6 +182,17 @@ def camera_candidate(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, turn:
     target = joints[bone] + np.array([0.0, 0.0, cam.target.offset_z])
     noise = aim_noise_vector(np.asarray(draw.noise_unit), cam.target.noise, distance)
     rotation = look_at(location, target + noise)
+    return camera_labels(cfg, draw, location, rotation, distance=float(distance), azimuth_deg=float(azimuth_deg),
+                         polar_deg=float(np.degrees(polar)), target_bone=bone, target_world=target.tolist(),
+                         aim_noise=noise.tolist(), azimuth_retries=turn)
+
+
+def camera_labels(cfg: DatasetConfig, draw: CameraDraw, location: np.ndarray, rotation: np.ndarray,
+                  **placement) -> CameraLabels:
+    """The camera labels of a camera at ``location`` with world-to-camera ``rotation``: its
+    intrinsics (the drawn focal length, or the lens's own scale under a fisheye) and lens, and
+    the ``placement`` fields of :class:`CameraLabels` (distance, angles, target, retries)."""
+    cam = cfg.camera
     width, height = cfg.render.resolution
     lens = lens_of(cam)
     K = intrinsics_from_focal_mm(draw.f_mm, cam.sensor_mm, width, height)
@@ -190,11 +201,8 @@ def camera_candidate(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, turn:
     return CameraLabels(
         K=K.tolist(), R=rotation.tolist(), t=(-rotation @ location).tolist(),
         location=location.tolist(), f_px=float(K[0, 0]), f_mm=draw.f_mm,
-        sensor_mm=cam.sensor_mm, distance=float(distance), azimuth_deg=float(azimuth_deg),
-        polar_deg=float(np.degrees(polar)), target_bone=bone, target_bone_drawn=draw.target_bone,
-        target_world=target.tolist(), aim_noise=noise.tolist(),
-        focal_jitter=draw.focal_jitter, azimuth_retries=turn,
-        lens=None if lens.is_pinhole else lens.record())
+        sensor_mm=cam.sensor_mm, target_bone_drawn=draw.target_bone,
+        focal_jitter=draw.focal_jitter, lens=None if lens.is_pinhole else lens.record(), **placement)
 
 
 def lens_of(cam) -> Lens:
@@ -202,6 +210,23 @@ def lens_of(cam) -> Lens:
     spec = cam.lens
     return Lens(model=spec.model, fov_deg=spec.fov_deg, f_mm=spec.f_mm,
                 polynomial=tuple(spec.polynomial), sensor_mm=cam.sensor_mm)
+
+
+def head_camera(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, clearance) -> CameraPose:
+    """The head-worn camera of ``camera.mount: head`` (``bedlamcc.mounts``), aimed at the
+    pelvis; ``distance``, ``azimuth_deg`` and ``polar_deg`` describe where it ended up relative to
+    the pelvis, ``azimuth_retries`` counts its clearance steps."""
+    from bedlamcc.mounts import head_mount
+
+    pelvis = mesh.joints[JOINT_NAMES.index("pelvis")].astype(float)
+    location, rotation, steps = head_mount(cfg.camera, mesh, clearance)
+    offset = location - pelvis
+    distance = float(np.linalg.norm(offset))
+    labels = camera_labels(cfg, draw, location, rotation, distance=distance,
+                           azimuth_deg=float(np.degrees(np.arctan2(offset[1], offset[0])) % 360.0),
+                           polar_deg=float(np.degrees(np.arccos(offset[2] / distance))), target_bone="pelvis",
+                           target_world=pelvis.tolist(), aim_noise=[0.0, 0.0, 0.0], azimuth_retries=steps)
+    return CameraPose(labels, rotation @ pelvis + np.asarray(labels.t))
 
 
 def bones_towards_pelvis(bone: str) -> list[str]:
@@ -219,6 +244,8 @@ def place_camera(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, clearance
     inside). Raises RuntimeError when no try gives ``camera.min_clearance``.
     """
     pelvis = mesh.joints[JOINT_NAMES.index("pelvis")].astype(float)
+    if cfg.camera.mount == "head":
+        return head_camera(cfg, draw, mesh, clearance)
     for turn in range(AZIMUTH_TURNS + DISTANCE_STEPS):
         for bone in bones_towards_pelvis(draw.target_bone):
             labels = camera_candidate(cfg, draw, mesh, turn, bone)

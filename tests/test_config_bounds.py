@@ -30,7 +30,8 @@ def test_every_number_of_the_config_has_a_finite_range_and_a_reason():
 
 def _with(key: str, value) -> tuple[dict, str]:
     """Quickstart's resolved config with ``value`` at ``key`` (``*``: the mapping's first key);
-    a pair element gets the other end of its range beside it. Returns (data, the key set)."""
+    a pair element gets the other end of its range beside it, an element of a longer tuple
+    (the lens polynomial) the tuple's other values. Returns (data, the key set)."""
     return _set(copy.deepcopy(QUICKSTART), key, value)
 
 
@@ -45,9 +46,11 @@ def _set(data: dict, key: str, value) -> tuple[dict, str]:
         return data, ".".join([*parents, last])
     if last.isdigit():
         limit = dict(NUMBERS)[key]
-        pair = [limit.low, limit.high]
-        pair[int(last)] = value
-        node[parents[-1]] = pair
+        values = list(node[parents[-1]])
+        if len(values) == 2:  # a [low, high] range: the other end of the limit beside it
+            values = [limit.low, limit.high]
+        values[int(last)] = value
+        node[parents[-1]] = values
         return data, key
     node[last] = value
     return data, key

@@ -160,3 +160,28 @@ def test_pinhole_samples_carry_no_lens_and_blade_refuses_a_fisheye_dataset(tiny_
                            "--out", str(folder / "cameras")], capture_output=True, text=True)
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1 and "pinhole cameras only" in done.stderr
+
+
+@requires_bpy
+@pytest.mark.render
+def test_the_egocentric_preset_looks_down_at_its_wearer(tmp_path):
+    from bedlamcc.generation import generate
+    from bedlamcc.inspect.verify import verify_dataset
+    from bedlamcc.shards import iter_samples
+    from bedlamcc.skeleton import JOINT_NAMES
+
+    out = tmp_path / "ego"
+    generate(load_config("egocentric", ["num_samples=4", "shard_size=4", "render.resolution=[96, 96]",
+                                        "render.samples=2"]), out, show_progress=False)
+    report = verify_dataset(out, mask_every=1, min_iou=0.97, show_progress=False)
+    assert report.ok, report.text()
+    index = {name: JOINT_NAMES.index(name) for name in ("head", "pelvis", "left_shoulder", "left_ankle")}
+    for sample in iter_samples(out):
+        labels = sample["labels"]
+        assert labels.lens.model == "fisheye_equisolid" and labels.lens.fov_deg == 190.0
+        head = labels.joints_world[index["head"]]
+        assert np.linalg.norm(np.asarray(labels.camera.location) - head) < 0.5  # worn, not held
+        assert labels.joints_in_image[index["pelvis"]]  # it looks at the pelvis ...
+        uv = labels.joints_2d
+        assert uv[index["left_ankle"], 1] > uv[index["left_shoulder"], 1]  # ... shoulders above the feet
+        assert (sample["seg"] > 0).mean() > 0.1  # the wearer fills a good part of the circle

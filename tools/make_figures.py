@@ -14,6 +14,7 @@ renders) into ``--work`` (resumable: a second run re-renders nothing) and writes
     tz_scatter.png            blade eval-tz, only with --tz-checkpoint and --tz-data (the README's
                               comes from the 21-min CPU training run on cpu-study)
     astronaut_overlay.png     blade predict on scikit-image's astronaut with the shipped default models
+    egocentric.png            bedlamcc preview of 9 samples of the egocentric preset (128², 4 spp)
     pose_overlays.png         blade eval-pose (with --pose-checkpoint and --pose-data)
     pose_vs_tz.png            the same evaluation
     render_quality.png        python -m benchmarks.bench_quality --quick, only with --render-quality
@@ -129,6 +130,18 @@ def render_quality_figures(out: Path) -> list[Path]:
     return [Path(shutil.copyfile(bench_quality.OUT / a, out / b)) for a, b in copies.items()]
 
 
+def egocentric_figure(work: Path, out: Path) -> Path:
+    """``bedlamcc preview`` of 9 samples of the ``egocentric`` preset at 128², 4 spp."""
+    from bedlamcc.config.dataset import load_config
+    from bedlamcc.generation import generate
+    from bedlamcc.inspect.preview import write_preview
+
+    data = work / "egocentric"
+    generate(load_config("egocentric", ["num_samples=9", "shard_size=9", "render.resolution=[128, 128]",
+                                        "render.samples=4"]), data, show_progress=False)
+    return write_preview(data, out / "egocentric.png", count=9)
+
+
 def render_quality_512_figure(out: Path) -> Path:
     """The paper preset's candidates at 512² on 4 samples (benchmarks.bench_quality's
     PAPER_CANDIDATES, the baseline and the presets)."""
@@ -165,6 +178,7 @@ def main(argv=None) -> None:
     make_body_grid.main(["--out", str(args.out)])
     written += [args.out / "bodies_anny.png", args.out / "bodies_smplx.png", args.out / "poses_64.png"]
     written.append(astronaut_figure(args.work, args.out))
+    written.append(egocentric_figure(args.work, args.out))
     if args.tz_checkpoint and args.tz_data:
         written.append(tz_figure(args.tz_checkpoint, args.tz_data, args.work, args.out))
     if args.pose_checkpoint and args.pose_data:

@@ -68,6 +68,8 @@ MIN_CLEARANCE = Limit(0.0, 5.0, "m", "least camera-to-skin distance: it must sta
                       "distances drawn, and 5 m already refuses every close-range camera")
 MIN_PELVIS_DEPTH = Limit(0.01, 5.0, "m", "the pelvis this far in front of the camera (> 0: in "
                          "front); beyond 5 m every close camera falls back to aiming at the pelvis")
+MOUNT_OFFSET = Limit(-0.5, 0.5, "m", "a body-worn camera's offset from the head joint: beyond half a "
+                     "metre it is no longer worn")
 AIM_OFFSET = Limit(-2.0, 2.0, "m", "moves the aim within a person's height")
 AIM_NOISE = Limit(0.0, 5.0, "m (m·m with per_distance)", "beyond 5 the camera aims away from the "
                   "person (the released script uses 5 m·m)")

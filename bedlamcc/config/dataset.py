@@ -130,8 +130,23 @@ class LensConfig(Strict):
         return self
 
 
+class HeadMountConfig(Strict):
+    """A camera worn on the head (egocentric, ``camera.mount: head``), placed from the posed
+    joints: ``forward_m`` ahead of the head joint (the torso's facing direction) and ``up_m``
+    above it (along neck -> head), looking at the pelvis, image rows towards the front."""
+
+    forward_m: bounded(B.MOUNT_OFFSET) = Field(0.15, description="ahead of the head joint, m (a cap's brim)")
+    up_m: bounded(B.MOUNT_OFFSET) = Field(0.08, description="above the head joint along neck -> head, m")
+
+
 class CameraConfig(Strict):
-    """Camera on a sphere around the pelvis; angles in degrees, polar measured from +Z (up)."""
+    """Camera on a sphere around the pelvis (``mount: sphere``; angles in degrees, polar measured
+    from +Z, up) or worn on the head (``mount: head``, the egocentric view)."""
+
+    mount: Literal["sphere", "head"] = Field("sphere", description="sphere: on a sphere around the "
+                                             "pelvis (distance, azimuth, polar, target); head: worn on "
+                                             "the head looking down at the wearer (head_mount)")
+    head_mount: HeadMountConfig = Field(default_factory=HeadMountConfig)
 
     sensor_mm: bounded(B.SENSOR) = Field(36.0, description="square sensor side, mm")
     distance: DistanceConfig = Field(default_factory=DistanceConfig)
