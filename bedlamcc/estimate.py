@@ -84,7 +84,7 @@ def extrapolate(rows: list[dict], key: str, pixels: int) -> float:
     return intercept + slope * pixels
 
 
-QUICK_SAMPLES = 3
+QUICK_SAMPLES = 2
 """Samples timed at each size by the quick measurement (after an untimed first one)."""
 
 

@@ -127,9 +127,9 @@ def _covered_pixels(xs, ys, H, W):
 def _drawable(vertices_cam, faces, K, lens=None, size=None):
     """Project and keep the faces in front of the camera with non-zero image area.
 
-    Under a fisheye ``lens`` (bedlamcc.lens; ``size`` = (W, H)) the vertices are projected with
-    it and a face is kept when its three vertices lie inside the lens's field; its edges are
-    drawn straight between them (on a body mesh a face spans a few pixels, where the lens's
+    Under another ``lens`` than the pinhole (bedlamcc.lens; ``size`` = (W, H)) the vertices are
+    projected with it and a face is kept when its three vertices are valid for it (inside a
+    fisheye's field, in front of a distorted pinhole); its edges are drawn straight between them (on a body mesh a face spans a few pixels, where the lens's
     curvature is far below one). Returns ``(v (V, 3), keep (F',) face indices, xs, ys (3, F')
     px)``.
     """
@@ -161,8 +161,8 @@ def rasterize_faces(vertices_cam, faces, K, H, W, lens=None):
     """
     v, keep, xs, ys = _drawable(vertices_cam, faces, K, lens, (W, H))
     corner_points = v[np.asarray(faces, np.int64)[keep]]
-    inv_z = 1.0 / (corner_points[..., 2] if lens is None or lens.is_pinhole
-                   else np.linalg.norm(corner_points, axis=-1))
+    inv_z = 1.0 / (np.linalg.norm(corner_points, axis=-1) if lens is not None and lens.is_fisheye
+                   else corner_points[..., 2])
     best = np.full(H * W, -np.inf)
     face_id = np.full(H * W, -1, np.int64)
     bary = np.zeros((H * W, 3))

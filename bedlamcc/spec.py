@@ -196,7 +196,7 @@ def camera_labels(cfg: DatasetConfig, draw: CameraDraw, location: np.ndarray, ro
     width, height = cfg.render.resolution
     lens = lens_of(cam)
     K = intrinsics_from_focal_mm(draw.f_mm, cam.sensor_mm, width, height)
-    if not lens.is_pinhole:  # the fisheye's own scale; the pinhole's K stays bit for bit
+    if lens.is_fisheye:  # the fisheye's own scale; the pinhole's K stays bit for bit
         K[0, 0] = K[1, 1] = focal_px(lens, draw.f_mm, (width, height))
     return CameraLabels(
         K=K.tolist(), R=rotation.tolist(), t=(-rotation @ location).tolist(),
@@ -208,8 +208,8 @@ def camera_labels(cfg: DatasetConfig, draw: CameraDraw, location: np.ndarray, ro
 def lens_of(cam) -> Lens:
     """The :class:`bedlamcc.lens.Lens` of a camera config (``camera.lens``)."""
     spec = cam.lens
-    return Lens(model=spec.model, fov_deg=spec.fov_deg, f_mm=spec.f_mm,
-                polynomial=tuple(spec.polynomial), sensor_mm=cam.sensor_mm)
+    return Lens(model=spec.model, fov_deg=spec.fov_deg, f_mm=spec.f_mm, polynomial=tuple(spec.polynomial),
+                sensor_mm=cam.sensor_mm, distortion=tuple(spec.distortion), oversample=spec.oversample)
 
 
 def head_camera(cfg: DatasetConfig, draw: CameraDraw, mesh: BodyMesh, clearance) -> CameraPose:

@@ -142,6 +142,6 @@ def test_quiet_generate_prints_only_the_summary_and_dry_run_renders_nothing(tmp_
     assert dry.returncode == 0, dry.stderr
     assert "Warp" not in dry.stdout and "1 of 15 shards complete (grown from 3 samples); 14 to render" in dry.stdout
     assert "estimate for 30 samples" in dry.stdout and "measured render used device CPU" in dry.stdout
-    assert "extrapolated from 3 samples timed at 16x16 and 32x32 px" in dry.stdout
+    assert "extrapolated from 2 samples timed at 16x16 and 32x32 px" in dry.stdout
     assert "on 3 workers with their own cores" in dry.stdout
     assert DatasetConfig.model_validate(yaml.safe_load((out / "dataset.yaml").read_text())).num_samples == 3

@@ -1,6 +1,7 @@
 """Fisheye lenses (bedlamcc.lens, ``camera.lens``): projections against an independent formula,
 Blender's renders against the label mesh projected with the stored lens, depth along the ray,
-byte-identical regeneration, the pinhole's samples unchanged, and blade's refusal."""
+shards byte-identical across workers, threads, slices and Ray, the pinhole's samples
+unchanged, blade's refusal, and the egocentric preset."""
 from __future__ import annotations
 
 import hashlib
@@ -13,7 +14,7 @@ import pytest
 
 from bedlamcc.config.dataset import load_config
 from bedlamcc.errors import ConfigError, DatasetError
-from bedlamcc.lens import FISHEYE_MODELS, Lens, polynomial_radius, project
+from bedlamcc.lens import FISHEYE_MODELS, Lens, distort, polynomial_radius, project, undistort
 from tests.helpers import requires_bpy
 
 SIZE = (96, 80)  # not square: the equidistant model scales x by W and y by H
@@ -21,12 +22,21 @@ K = np.array([[50.0, 0, (SIZE[0] - 1) / 2], [0, 50.0, (SIZE[1] - 1) / 2], [0, 0,
 LENSES = {"fisheye_equidistant": Lens("fisheye_equidistant", fov_deg=190.0),
           "fisheye_equisolid": Lens("fisheye_equisolid", fov_deg=180.0, f_mm=8.0),
           "fisheye_polynomial": Lens("fisheye_polynomial", fov_deg=180.0,
-                                     polynomial=(0.0, -0.09, 0.0, -2e-4, 0.0))}
+                                     polynomial=(0.0, -0.09, 0.0, -2e-4, 0.0)),
+          "brown_conrady": Lens("brown_conrady", distortion=(-0.25, 0.05, 0.002, -0.001, 0.0))}
+RENDERED = ("brown_conrady", *FISHEYE_MODELS)
 
 
 def independent(points, lens):
     """Pixels from unit rays: the image-plane direction d_xy / |d_xy| scaled by r(theta), theta
     from the ray's z component (a different path from bedlamcc.lens's atan2 of x, y)."""
+    if lens.model == "brown_conrady":  # radius scaled along the ray's direction, plus the tangential shift
+        k1, k2, p1, p2, k3 = lens.distortion
+        x, y = points[:, 0] / points[:, 2], points[:, 1] / points[:, 2]
+        r = np.hypot(x, y)
+        scale = 1 + k1 * r**2 + k2 * r**4 + k3 * r**6
+        shift = np.stack([2 * p1 * x * y + p2 * (r**2 + 2 * x**2), p1 * (r**2 + 2 * y**2) + 2 * p2 * x * y], 1)
+        return K[:2, 2] + K[0, 0] * (np.stack([x, y], 1) * scale[:, None] + shift)
     d = points / np.linalg.norm(points, axis=1, keepdims=True)
     theta = np.arccos(np.clip(d[:, 2], -1, 1))
     planar = d[:, :2] / np.linalg.norm(d[:, :2], axis=1, keepdims=True)
@@ -46,15 +56,17 @@ def independent(points, lens):
     return K[:2, 2] + planar * scale
 
 
-@pytest.mark.parametrize("model", FISHEYE_MODELS)
-def test_fisheye_projection_agrees_with_an_independent_formula(model):
+@pytest.mark.parametrize("model", RENDERED)
+def test_the_projection_agrees_with_an_independent_formula(model):
     rng = np.random.default_rng(0)
     points = rng.normal(size=(500, 3)) * [1.0, 1.0, 0.6] + [0.0, 0.0, 0.3]
     lens = LENSES[model]
     uv, valid = project(points, lens, K, SIZE)
     theta = np.degrees(np.arctan2(np.hypot(points[:, 0], points[:, 1]), points[:, 2]))
-    assert np.array_equal(valid, theta <= lens.fov_deg / 2)
+    assert np.array_equal(valid, theta <= lens.fov_deg / 2 if lens.is_fisheye else points[:, 2] > 1e-3)
     assert valid.sum() > 100 and (~valid).sum() > 20
+    if not lens.is_fisheye:  # the distortion polynomial is meant for rays within its image
+        valid &= np.hypot(points[:, 0], points[:, 1]) < 1.5 * points[:, 2]
     np.testing.assert_allclose(uv[valid], independent(points[valid], lens), rtol=0, atol=1e-6 * max(SIZE))
     # the optical axis lands on the principal point; 90 degrees off it at the same radius all round
     centre = project(np.array([[0.0, 0.0, 1.0]]), lens, K, SIZE)[0]
@@ -66,6 +78,26 @@ def test_the_polynomial_is_inverted_exactly():
     theta = np.linspace(0, np.pi / 2, 50)
     r = polynomial_radius(theta, k)
     np.testing.assert_allclose(-(k[0] + k[1] * r + k[2] * r**2 + k[3] * r**3 + k[4] * r**4), theta, atol=1e-12)
+
+
+def test_undistortion_inverts_the_distortion_and_the_render_grows_for_a_barrel():
+    from bedlamcc.render.distortion import overscan
+
+    coefficients = LENSES["brown_conrady"].distortion
+    xd, yd = np.meshgrid(np.linspace(-0.9, 0.9, 21), np.linspace(-0.8, 0.8, 17))
+    x, y = undistort(xd, yd, coefficients)
+    back = distort(x, y, coefficients)
+    np.testing.assert_allclose(np.stack(back), np.stack([xd, yd]), atol=1e-10)
+    plan = overscan(K, SIZE, coefficients)
+    assert plan.width > SIZE[0] and plan.height > SIZE[1] and plan.rows.shape == SIZE[::-1]
+    # the principal point reads the render's centre; every output pixel reads inside the render
+    assert plan.cols[0].min() >= 0 and plan.cols.max() <= plan.width - 1
+    short = K.copy()
+    short[0, 0] = short[1, 1] = 10.0  # a 157-degree lens with a strong barrel: no ray for the corners
+    with pytest.raises(ConfigError, match="folds the image over"):
+        overscan(short, SIZE, (-1.0, 0.0, 0.0, 0.0, 0.0))
+    with pytest.raises(ConfigError, match="camera.lens.distortion .* folds the image over"):
+        load_config("quickstart", ["camera.lens.model=brown_conrady", "camera.lens.distortion=[-0.5, 0, 0, 0, 0]"])
 
 
 def test_pinhole_projection_is_k():
@@ -91,16 +123,16 @@ RENDER = ["num_samples=4", "shard_size=2", "render.resolution=[96, 80]", "render
 def lens_overrides(model: str) -> list[str]:
     lens = LENSES[model]
     return [f"camera.lens.model={model}", f"camera.lens.fov_deg={lens.fov_deg}", f"camera.lens.f_mm={lens.f_mm}",
-            f"camera.lens.polynomial={list(lens.polynomial)}"]
+            f"camera.lens.polynomial={list(lens.polynomial)}", f"camera.lens.distortion={list(lens.distortion)}"]
 
 
 @pytest.fixture(scope="module")
 def fisheye_datasets(tmp_path_factory):
-    """One small dataset per fisheye model, rendered on 2 workers."""
+    """One small dataset per lens model but the pinhole, rendered on 2 workers."""
     from bedlamcc.generation import generate
 
     root = tmp_path_factory.mktemp("fisheye")
-    for model in FISHEYE_MODELS:
+    for model in RENDERED:
         generate(load_config("quickstart", RENDER + lens_overrides(model)), root / model, workers=2,
                  show_progress=False)
     return root
@@ -112,7 +144,7 @@ def shard_hashes(folder) -> list[str]:
 
 @requires_bpy
 @pytest.mark.render
-@pytest.mark.parametrize("model", FISHEYE_MODELS)
+@pytest.mark.parametrize("model", RENDERED)
 def test_blender_renders_what_the_lens_projects(fisheye_datasets, model):
     from bedlamcc.inspect.verify import verify_dataset
     from bedlamcc.raster import rasterize_faces
@@ -125,24 +157,47 @@ def test_blender_renders_what_the_lens_projects(fisheye_datasets, model):
     for sample in iter_samples(folder):
         labels = sample["labels"]
         assert labels.lens == LENSES[model]
-        np.testing.assert_allclose(labels.joints_2d, labels.project(labels.joints_cam)[0], atol=1e-4)
-        # depth is the distance along the ray: the z-buffered mesh's distance where both agree
+        np.testing.assert_allclose(labels.joints_2d, labels.project(labels.joints_cam)[0], rtol=1e-6, atol=1e-4)  # float32
+        # depth: the distance along the ray under a fisheye, planar under a distorted pinhole
         vertices = labels.vertices_cam().astype(np.float64)
         face_id, bary = rasterize_faces(vertices, faces, labels.K, *SIZE[::-1], labels.lens)
         both = (face_id >= 0) & (sample["seg"] > 0)
-        distance = (bary[both] * np.linalg.norm(vertices[faces[face_id[both]]], axis=-1)).sum(axis=1)
+        corners = vertices[faces[face_id[both]]]
+        depth = np.linalg.norm(corners, axis=-1) if labels.lens.is_fisheye else corners[..., 2]
+        distance = (bary[both] * depth).sum(axis=1)
         assert np.median(np.abs(distance - sample["depth"][both])) < 0.005
 
 
 @requires_bpy
 @pytest.mark.render
-def test_a_fisheye_dataset_regenerates_byte_identically_on_one_worker(fisheye_datasets, tmp_path):
-    from bedlamcc.generation import generate
+@pytest.mark.xdist_group("ray")  # one Ray test at a time (make test's -n workers)
+def test_a_fisheye_dataset_is_byte_identical_across_threads_slices_and_ray(fisheye_datasets, tmp_path):
+    """The fixture renders on 2 workers with all threads; here: one worker on one thread (torch,
+    BLAS and Cycles), two slices merged, and Ray."""
+    import os
+    import shutil
+
+    from bedlamcc.generation import generate, slice_of
+    from bedlamcc.merge import merge_datasets
 
     model = "fisheye_equisolid"
-    generate(load_config("quickstart", RENDER + lens_overrides(model)), tmp_path / "again", workers=1,
-             show_progress=False)
-    assert shard_hashes(tmp_path / "again") == shard_hashes(fisheye_datasets / model)
+    expected = shard_hashes(fisheye_datasets / model)
+    overrides = RENDER + lens_overrides(model)
+    one = tmp_path / "one-thread"
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    subprocess.run([sys.executable, "-m", "bedlamcc.cli", "generate", "--config", "quickstart", "--out", str(one),
+                    "--quiet", *sum((["--set", o] for o in overrides + ["render.threads=1"]), [])],
+                   env=env, check=True, capture_output=True, timeout=600)
+    assert shard_hashes(one) == expected
+    cfg = load_config("quickstart", overrides)
+    for index in range(2):
+        generate(cfg, tmp_path / f"part{index}", shard_range=slice_of(index, 2, 2), show_progress=False)
+    shutil.copytree(tmp_path / "part0", tmp_path / "merged")
+    merge_datasets(tmp_path / "merged", [tmp_path / "part1"])
+    assert shard_hashes(tmp_path / "merged") == expected
+    pytest.importorskip("ray")
+    generate(cfg, tmp_path / "ray", executor="ray", show_progress=False)
+    assert shard_hashes(tmp_path / "ray") == expected
 
 
 @requires_bpy

@@ -93,6 +93,12 @@ FISHEYE_MM = Limit(0.01, 100.0, "mm", "equisolid fisheye focal length (Blender's
                    "4.5-16 mm on 36 mm)")
 POLYNOMIAL = Limit(-10.0, 10.0, "rad/mm^k", "coefficient of theta(r) = -(k0 + k1 r + ... + k4 r^4), r in "
                    "mm (Blender's default lens: k1 = -0.0193)")
+RADIAL = Limit(-1.0, 1.0, "", "Brown-Conrady radial coefficient k1, k2 or k3 (OpenCV): phone and "
+               "action cameras -0.5..0.3; beyond 1 the image folds over near its edge")
+TANGENTIAL = Limit(-0.1, 0.1, "", "Brown-Conrady tangential coefficient p1 or p2 (OpenCV): a tilted "
+                   "lens, a few 1e-3 in real calibrations")
+OVERSAMPLE = Limit(1, 5, "x", "Brown-Conrady: render pixels per output pixel; Cycles' time grows with "
+                   "its square, mask edges move by up to 1/(2x) px (3: IoU >= 0.98 at 128 px)")
 # light
 SKY = Limit(0.0, 100.0, "x", "factor on the HDRI as captured (1); 0 is a dark sky, "
             "100 over-exposes every sky")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from pathlib import Path
 from typing import Any, Literal
 
@@ -111,10 +112,12 @@ class LensConfig(Strict):
     fisheye of fixed parameters (Cycles' panoramic cameras); depth under a fisheye is the
     distance along the ray."""
 
-    model: Literal["pinhole", "fisheye_equidistant", "fisheye_equisolid", "fisheye_polynomial"] = Field(
-        "pinhole", description="pinhole (focal from camera.focal), fisheye_equidistant (r = theta / fov "
-        "x the image side), fisheye_equisolid (r = 2 f sin(theta/2)) or fisheye_polynomial "
-        "(theta = -(k0 + k1 r + ... + k4 r^4), r in mm)")
+    model: Literal["pinhole", "brown_conrady", "fisheye_equidistant", "fisheye_equisolid",
+                   "fisheye_polynomial"] = Field(
+        "pinhole", description="pinhole (focal from camera.focal), brown_conrady (the pinhole with "
+        "OpenCV's radial and tangential distortion), fisheye_equidistant (r = theta / fov x the image "
+        "side), fisheye_equisolid (r = 2 f sin(theta/2)) or fisheye_polynomial (theta = -(k0 + k1 r + "
+        "... + k4 r^4), r in mm)")
     fov_deg: bounded(B.FISHEYE_FOV) = Field(180.0, description="fisheye: full field of view, degrees "
                                            "(nothing beyond it is rendered)")
     f_mm: bounded(B.FISHEYE_MM) = Field(10.5, description="fisheye_equisolid: focal length, mm")
@@ -122,6 +125,13 @@ class LensConfig(Strict):
                       bounded(B.POLYNOMIAL), bounded(B.POLYNOMIAL)] = Field(
         (0.0, -0.0193, 0.0, 0.0, 0.0), description="fisheye_polynomial: k0..k4 (radians, r in mm "
         "on the sensor); k1 must be negative")
+    distortion: tuple[bounded(B.RADIAL), bounded(B.RADIAL), bounded(B.TANGENTIAL), bounded(B.TANGENTIAL),
+                      bounded(B.RADIAL)] = Field(
+        (0.0, 0.0, 0.0, 0.0, 0.0), description="brown_conrady: (k1, k2, p1, p2, k3) in OpenCV's order "
+        "and convention, on x = X/Z, y = Y/Z (k1 < 0: barrel, > 0: pincushion)")
+    oversample: bounded(B.OVERSAMPLE, int) = Field(3, description="brown_conrady: the pinhole render's "
+        "pixels per output pixel (it is resampled at the undistorted positions; odd values align "
+        "the centre, Cycles' time grows with the square)")
 
     @model_validator(mode="after")
     def _polynomial_turns_outwards(self) -> "LensConfig":
@@ -297,6 +307,29 @@ class DatasetConfig(Strict):
         if shards > MAX_SHARDS:
             raise ValueError(f"num_samples / shard_size gives {shards:,} shards; at most "
                              f"{MAX_SHARDS:,} are allowed: raise shard_size")
+        return self
+
+    @model_validator(mode="after")
+    def _distortion_does_not_fold(self) -> "DatasetConfig":
+        """Brown-Conrady coefficients must map every pixel of the widest lens drawn (the shortest
+        dolly-zoom focal length) to one ray: the radial part must grow out to the image corner."""
+        cam = self.camera
+        if cam.lens.model != "brown_conrady":
+            return self
+        from bedlamcc.lens import radial_fold
+
+        width, height = self.render.resolution
+        f_px = cam.focal.mm_per_m * cam.distance.nearest() * cam.focal.jitter[0] / cam.sensor_mm * max(width, height)
+        corner = math.hypot((width - 1) / 2, (height - 1) / 2) / f_px  # normalised, distorted
+        fold = radial_fold(cam.lens.distortion)
+        k1, k2, _, _, k3 = cam.lens.distortion
+        reach = fold * (1 + k1 * fold**2 + k2 * fold**4 + k3 * fold**6) if math.isfinite(fold) else math.inf
+        if reach <= 1.05 * corner:
+            raise ValueError(f"camera.lens.distortion {list(cam.lens.distortion)} folds the image over "
+                             f"(its radial part stops growing at normalised radius {reach:.2f}) inside "
+                             f"the widest lens drawn (f = {f_px:.0f} px on {width}x{height}, corner at "
+                             f"{corner:.2f}): use smaller coefficients or longer focal lengths "
+                             "(camera.focal.mm_per_m, camera.distance)")
         return self
 
 

@@ -42,6 +42,8 @@ def lens_text(labels) -> str:
     lens = labels.lens
     if lens.is_pinhole:
         return f"f {labels.camera.f_mm:.1f} mm"
+    if not lens.is_fisheye:
+        return f"f {labels.camera.f_mm:.1f} mm, k1 {lens.distortion[0]:g}"
     return f"{lens.model.replace('fisheye_', 'fisheye ')} {lens.fov_deg:.0f}°"
 
 

@@ -27,7 +27,8 @@ import numpy as np
 
 from bedlamcc.config.dataset import RenderConfig
 from bedlamcc.labels import CameraLabels
-from bedlamcc.lens import CYCLES_PANORAMA_TYPES, Lens
+from bedlamcc.lens import BROWN_CONRADY, CYCLES_PANORAMA_TYPES, Lens
+from bedlamcc.render.distortion import Overscan, overscan, resample
 from bedlamcc.render.materials import apply_appearance
 from bedlamcc.render.passes import RenderedImages, images_from_channels, read_exr_channels
 from bedlamcc.render.scene import build_base_scene
@@ -54,6 +55,7 @@ class BlenderRenderer:
                  hdri_paths: dict[str, Path], uv: np.ndarray | None = None,
                  texture_paths: dict[str, Path] | None = None):
         self.part_names = part_names
+        self.size = tuple(cfg.resolution)
         self.hdri_paths = hdri_paths
         self.texture_paths = texture_paths or {}
         self.handles = build_base_scene(cfg, rest_vertices, faces,
@@ -80,8 +82,9 @@ class BlenderRenderer:
         obj.matrix_world = blender_camera_matrix(R, self._turn @ np.asarray(camera.location))
         obj.data.lens = camera.f_mm
         obj.data.sensor_width = camera.sensor_mm
-        if camera.lens is not None:
-            set_fisheye(obj.data, Lens.from_record(camera.lens))
+        lens = Lens.from_record(camera.lens)
+        if lens.is_fisheye:
+            set_fisheye(obj.data, lens)
 
     def set_frame(self, lighting: dict) -> None:
         """The scene frame of this sample (see the module docstring): ``Rz(hdri_rotation)`` with
@@ -147,14 +150,32 @@ class BlenderRenderer:
         self.set_appearance(appearance)
         scene = self.handles.scene
         scene.cycles.seed = seed
+        plan = self.distortion_overscan(camera)
         path = Path(self._tmp.name) / f"render-{os.getpid()}.exr"
         scene.render.filepath = str(path)
         start = time.perf_counter()
         bpy.ops.render.render(write_still=True)
         seconds = time.perf_counter() - start
-        images = images_from_channels(read_exr_channels(path), self.exposure(lighting["hdri_strength"]))
+        channels = read_exr_channels(path)
+        if plan is not None:
+            channels = resample(channels, plan)
+        images = images_from_channels(channels, self.exposure(lighting["hdri_strength"]))
         path.unlink()
         return images, seconds
+
+    def distortion_overscan(self, camera: CameraLabels) -> Overscan | None:
+        """For a Brown-Conrady sample: size the pinhole render (bedlamcc.render.distortion) and
+        widen the sensor with it, so its focal length in pixels is ``plan.scale`` times the
+        sample's; None (and nothing changed) otherwise."""
+        lens = Lens.from_record(camera.lens)
+        if lens.model != BROWN_CONRADY:
+            return None
+        plan = overscan(camera.K, self.size, lens.distortion, lens.oversample)
+        render = self.handles.scene.render
+        render.resolution_x, render.resolution_y = plan.width, plan.height
+        self.handles.camera.data.sensor_width = (camera.sensor_mm * max(plan.width, plan.height)
+                                                 / (plan.scale * max(self.size)))
+        return plan
 
     def close(self) -> None:
         self._tmp.cleanup()
