@@ -4,10 +4,10 @@
     python -m benchmarks.bench_dry_run [--config paper]
 
 Both run as a user runs them (a fresh ``bedlamcc`` process each); the ratio of their wall times
-is the figure. The two estimates differ by the samples each times (the quick one times samples
-1-3 at 64² and 128², the full one samples 1-2 at 512²; samples differ by 2x in cost), not by the
-extrapolation, which ``--per-sample`` checks: it times samples 0-2 at 64², 128², 256² and 512² in
-one process (medians of 3) and prints each sample's extrapolated and measured time at 512².
+is the figure. Both time samples 1 and 2 (the quick one at 64² and 128², the full one at 512²), so
+the ratio of their estimates is the extrapolation's error; ``--per-sample`` times samples 0-2 at
+64², 128², 256² and 512² in one process (medians of 3) and prints each sample's extrapolated and
+measured time at 512².
 """
 from __future__ import annotations
 

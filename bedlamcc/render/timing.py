@@ -3,9 +3,10 @@ quick measurement of ``bedlamcc generate --dry-run`` (``bedlamcc.estimate.quick_
 extrapolates it to the config's own size).
 
 A sample is timed as :func:`bedlamcc.render.shard_job.render_shard` spends it: its spec (body,
-pose, camera, lighting draws), placing, the Cycles render, labels and encoding. The first size
-renders the config's first sample once untimed (Cycles' kernels: what a worker pays once), then
-every size renders samples 1..N timed, whose means are kept: samples differ by 2x in cost (a person filling the frame costs
+pose, camera, lighting draws), placing, the Cycles render, labels and encoding. One scene serves
+every size (only its resolution changes; a new scene's first sync would bias the larger size);
+the config's first sample renders once untimed (Cycles' kernels and first sync: what a worker
+pays once), then every size renders samples 1..N timed, whose means are kept: samples differ by 2x in cost (a person filling the frame costs
 more than one far away), so several are needed, and the same ones at every size.
 """
 from __future__ import annotations
@@ -48,12 +49,14 @@ def time_sizes(cfg_data: dict, sizes: list[tuple[int, int]], samples: int = 3) -
     Returns ``{"rows": [{"pixels", "wall_s", "cycles_s", "image_bytes", "label_bytes"}, ...],
     "device": Cycles' device}``."""
     cfg = DatasetConfig.model_validate(cfg_data)
-    rows, state = [], None
+    state = process_state(resized(cfg, *sizes[0]))
+    scene = state["renderer"].handles.scene
+    rows = []
     for width, height in sizes:
         sized = resized(cfg, width, height)
-        first, state = state is None, process_state(sized)
-        if first:
+        scene.render.resolution_x, scene.render.resolution_y = width, height  # one scene, every size
+        if not rows:
             time_sample(sized, state, 0)  # untimed: Cycles' kernels and its first scene sync
         timed = [time_sample(sized, state, index) for index in range(1, samples + 1)]
         rows.append({"pixels": width * height, **{key: statistics.fmean(t[key] for t in timed) for key in timed[0]}})
-    return {"rows": rows, "device": state["renderer"].device if state else None}
+    return {"rows": rows, "device": state["renderer"].device}
