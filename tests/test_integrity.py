@@ -215,7 +215,7 @@ def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
     assert not [p for p in (out / "shards").iterdir() if p.name.startswith(".")], "partials of the killed workers"
 
     done = {p.name for p in (out / "shards").glob("shard-*.json")}
-    resumed = run_generate(out, tmp, "--num-samples", "160")
+    resumed = run_generate(out, tmp, "--num-samples", "160", "--workers", "2")
     stdout, err = resumed.communicate(timeout=600)
     assert resumed.returncode == 0, err
     assert f"({len(done)} already complete)" in stdout and "manifest:" in stdout

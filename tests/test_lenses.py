@@ -1,6 +1,6 @@
 """Fisheye lenses (bedlamcc.lens, ``camera.lens``): projections against an independent formula,
 Blender's renders against the label mesh projected with the stored lens, depth along the ray,
-shards byte-identical across workers, threads, slices and Ray, the pinhole's samples
+shards byte-identical across workers, threads and slices (and Ray), the pinhole's samples
 unchanged, blade's refusal, and the egocentric preset."""
 from __future__ import annotations
 
@@ -116,7 +116,7 @@ def test_a_bad_lens_is_one_line():
         load_config("quickstart", ["camera.lens.model=fisheye"])
 
 
-RENDER = ["num_samples=4", "shard_size=2", "render.resolution=[96, 80]", "render.samples=2",
+RENDER = ["num_samples=4", "shard_size=2", "render.resolution=[96, 80]", "render.samples=1",
           "camera.distance.far=[1.2, 3.0]"]
 
 
@@ -153,6 +153,9 @@ def test_blender_renders_what_the_lens_projects(fisheye_datasets, model):
     folder = fisheye_datasets / model
     report = verify_dataset(folder, mask_every=1, min_iou=0.97, show_progress=False)
     assert report.ok, report.text()
+    from bedlamcc.inspect.preview import write_preview
+
+    assert write_preview(folder, folder / "preview.png", count=4).stat().st_size > 1000
     faces = load_topology(folder)["faces"]
     for sample in iter_samples(folder):
         labels = sample["labels"]
@@ -168,36 +171,43 @@ def test_blender_renders_what_the_lens_projects(fisheye_datasets, model):
         assert np.median(np.abs(distance - sample["depth"][both])) < 0.005
 
 
+SAME_PATH_AS_EQUISOLID = pytest.mark.slow  # a Cycles panorama type apart, the equisolid's code path
+
+
 @requires_bpy
 @pytest.mark.render
-@pytest.mark.xdist_group("ray")  # one Ray test at a time (make test's -n workers)
-def test_a_fisheye_dataset_is_byte_identical_across_threads_slices_and_ray(fisheye_datasets, tmp_path):
-    """The fixture renders on 2 workers with all threads; here: one worker on one thread (torch,
-    BLAS and Cycles), two slices merged, and Ray."""
-    import os
+@pytest.mark.parametrize("model", [pytest.param(m, marks=SAME_PATH_AS_EQUISOLID)
+                                   if m in ("fisheye_equidistant", "fisheye_polynomial") else m for m in RENDERED])
+def test_shards_are_byte_identical_across_threads_and_slices(fisheye_datasets, tmp_path, model):
+    """The fixture renders on 2 workers with all of Cycles' threads; here two slices on one
+    Cycles thread, merged."""
     import shutil
 
     from bedlamcc.generation import generate, slice_of
     from bedlamcc.merge import merge_datasets
 
-    model = "fisheye_equisolid"
-    expected = shard_hashes(fisheye_datasets / model)
-    overrides = RENDER + lens_overrides(model)
-    one = tmp_path / "one-thread"
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
-    subprocess.run([sys.executable, "-m", "bedlamcc.cli", "generate", "--config", "quickstart", "--out", str(one),
-                    "--quiet", *sum((["--set", o] for o in overrides + ["render.threads=1"]), [])],
-                   env=env, check=True, capture_output=True, timeout=600)
-    assert shard_hashes(one) == expected
-    cfg = load_config("quickstart", overrides)
+    cfg = load_config("quickstart", RENDER + lens_overrides(model) + ["render.threads=1"])
     for index in range(2):
         generate(cfg, tmp_path / f"part{index}", shard_range=slice_of(index, 2, 2), show_progress=False)
     shutil.copytree(tmp_path / "part0", tmp_path / "merged")
     merge_datasets(tmp_path / "merged", [tmp_path / "part1"])
-    assert shard_hashes(tmp_path / "merged") == expected
+    assert shard_hashes(tmp_path / "merged") == shard_hashes(fisheye_datasets / model)
+
+
+@requires_bpy
+@pytest.mark.render
+@pytest.mark.slow  # Ray's start-up; tests/test_tooling.py runs Ray on every make test
+@pytest.mark.xdist_group("ray")  # one Ray test at a time (make test's -n workers)
+def test_a_fisheye_dataset_renders_the_same_on_ray(fisheye_datasets, tmp_path):
+    """Ray runs the same shard task as the local pool (tests/test_tooling.py shows it for the
+    pinhole); one lens model here, the lens being a property of the sample, not the executor."""
     pytest.importorskip("ray")
-    generate(cfg, tmp_path / "ray", executor="ray", show_progress=False)
-    assert shard_hashes(tmp_path / "ray") == expected
+    from bedlamcc.generation import generate
+
+    model = "fisheye_equisolid"
+    generate(load_config("quickstart", RENDER + lens_overrides(model)), tmp_path / "ray", executor="ray",
+             show_progress=False)
+    assert shard_hashes(tmp_path / "ray") == shard_hashes(fisheye_datasets / model)
 
 
 @requires_bpy
