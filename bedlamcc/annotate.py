@@ -6,9 +6,7 @@ import numpy as np
 from bedlamcc.bodies import BodyMesh
 from bedlamcc.config.dataset import DatasetConfig
 from bedlamcc.labels import SampleLabels
-from bedlamcc.lens import Lens
-from bedlamcc.lens import project as project_lens
-from bedlamcc.raster import project
+from bedlamcc.lens import Lens, project
 from bedlamcc.spec import CameraPose, SampleSpec
 from bedlamcc.visibility import joint_flags
 
@@ -27,10 +25,7 @@ def make_labels(cfg: DatasetConfig, spec: SampleSpec, mesh: BodyMesh, pose: Came
     R, t = np.asarray(pose.labels.R), np.asarray(pose.labels.t)
     joints_cam = mesh.joints.astype(float) @ R.T + t
     lens = Lens.from_record(pose.labels.lens)
-    if lens.is_pinhole:
-        joints_2d = project(joints_cam, np.asarray(pose.labels.K, float))
-    else:
-        joints_2d = project_lens(joints_cam, lens, pose.labels.K, cfg.render.resolution)[0]
+    joints_2d = project(joints_cam, lens, pose.labels.K, cfg.render.resolution)[0]
     flags = joint_flags(joints_cam, joints_2d, cfg.render.resolution, depth, seg, lens=lens)
     return SampleLabels(
         key=spec.key,

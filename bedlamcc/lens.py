@@ -32,6 +32,10 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+NEAR = 1e-3
+"""m: points nearer than this to the camera centre (pinhole: to its plane) are not valid; the
+rasteriser drops faces with such a vertex (bedlamcc.raster)."""
+
 PINHOLE = "pinhole"
 BROWN_CONRADY = "brown_conrady"
 FISHEYE_MODELS = ("fisheye_equidistant", "fisheye_equisolid", "fisheye_polynomial")
@@ -40,8 +44,6 @@ CYCLES_PANORAMA_TYPES = {"fisheye_equidistant": "FISHEYE_EQUIDISTANT",
                          "fisheye_equisolid": "FISHEYE_EQUISOLID",
                          "fisheye_polynomial": "FISHEYE_LENS_POLYNOMIAL"}
 """Blender's ``Camera.panorama_type`` of each fisheye model."""
-NEAR = 1e-3
-"""m: points closer than this to the camera centre (pinhole: to its plane) are not valid."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +89,13 @@ class Lens:
         return self.model in FISHEYE_MODELS
 
 
+def pinhole_project(points, K):
+    """Pinhole projection ``(N, 3)`` camera points -> ``(N, 2)`` pixels, ``K @ X``; numpy or
+    torch (``bedlamcc.raster.project``)."""
+    p = points @ K.T
+    return p[:, :2] / p[:, 2:3]
+
+
 def _angles(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """theta (angle from +z), phi (azimuth about +z, from +x towards +y) and the distance of
     camera points (N, 3)."""
@@ -114,9 +123,8 @@ def project(points_cam, lens: Lens, K, image_size) -> tuple[np.ndarray, np.ndarr
     K = np.asarray(K, np.float64)
     width, height = image_size
     if lens.is_pinhole:
-        p = points @ K.T
         with np.errstate(divide="ignore", invalid="ignore"):
-            return p[:, :2] / p[:, 2:3], points[:, 2] > NEAR
+            return pinhole_project(points, K), points[:, 2] > NEAR
     if lens.model == BROWN_CONRADY:
         with np.errstate(divide="ignore", invalid="ignore"):
             x, y = distort(points[:, 0] / points[:, 2], points[:, 1] / points[:, 2], lens.distortion)

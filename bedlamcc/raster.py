@@ -14,14 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 
-NEAR = 1e-3  # m: faces with a vertex closer than this are dropped
+from bedlamcc.lens import NEAR  # noqa: F401  (NEAR, project: re-exported)
+from bedlamcc.lens import pinhole_project as project
+from bedlamcc.lens import project as lens_project
+
 _MAX_PAIRS = 2_000_000  # face-pixel pairs per chunk in the hard rasteriser
-
-
-def project(points, K):
-    """Pinhole projection ``(N, 3)`` camera points -> ``(N, 2)`` pixels; numpy or torch."""
-    p = points @ K.T
-    return p[:, :2] / p[:, 2:3]
 
 
 def _corners(uv, corners):
@@ -35,10 +32,10 @@ def _corners(uv, corners):
     return uv[:, 0][corners], uv[:, 1][corners]
 
 
-def _face_tests(xs, ys, z, corners):
+def _face_tests(xs, ys, front, corners):
     """Per face (F,): twice the signed projected area (px^2), and whether its three vertices are
-    in front of the ``NEAR`` plane.  xs, ys (3, F) px; z (V,) m; corners (3, F)."""
-    front = z > NEAR
+    valid (in front of the ``NEAR`` plane; inside a fisheye's field).  xs, ys (3, F) px; front
+    (V,) bool, each vertex's validity; corners (3, F)."""
     area2 = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0])
     return area2, front[corners[0]] & front[corners[1]] & front[corners[2]]
 
@@ -137,14 +134,11 @@ def _drawable(vertices_cam, faces, K, lens=None, size=None):
     corners = np.ascontiguousarray(np.asarray(faces, np.int64).T)
     if lens is None or lens.is_pinhole:
         xs, ys = _corners(project(v, np.asarray(K, np.float64)), corners)
-        area2, visible = _face_tests(xs, ys, v[:, 2], corners)
+        valid = v[:, 2] > NEAR
     else:
-        from bedlamcc.lens import project as project_lens
-
-        uv, valid = project_lens(v, lens, K, size)
+        uv, valid = lens_project(v, lens, K, size)
         xs, ys = _corners(uv, corners)
-        area2 = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0])
-        visible = valid[corners[0]] & valid[corners[1]] & valid[corners[2]]
+    area2, visible = _face_tests(xs, ys, valid, corners)
     keep = np.flatnonzero(visible & (np.abs(area2) > 1e-12))
     return v, keep, np.take(xs, keep, axis=1), np.take(ys, keep, axis=1)
 

@@ -104,7 +104,7 @@ class ContourRasterizer:
         with torch.no_grad():
             uv = project(vertices_cam, K).numpy()
         xs, ys = _corners(uv, self.corners)
-        area2, visible = _face_tests(xs, ys, vertices_cam[:, 2].detach().numpy(), self.corners)
+        area2, visible = _face_tests(xs, ys, vertices_cam[:, 2].detach().numpy() > NEAR, self.corners)
         positive = area2 > 1e-12
         drawn = visible & positive
         covered = _coverage(np.compress(drawn, xs, axis=1), np.compress(drawn, ys, axis=1), H, W)
