@@ -266,6 +266,24 @@ def test_the_mix_sets_how_often_each_kind_is_drawn():
     assert not any("~" in label and not label.startswith("free:") for label in labels)  # no blend
 
 
+@pytest.mark.parametrize("centre, limits", [
+    (0.0, (-1.0, 1.0)),  # the middle of the limits, as the continuous poses' arms and trunk
+    (0.5, (0.6, 2.0)),  # an interval right of the mean (mirrored)
+    (-1.0, (-1.2, -1.1)),  # left of the mean, its far tail
+    (3.0, (-4.0, -3.9)),  # 200 standard deviations out: a linear-space CDF would be 0 at both ends
+])
+def test_continuous_joint_angles_follow_the_truncated_normal(centre, limits):
+    from scipy import stats
+
+    draw = poses._truncated_normals(np.array([[centre]]), 0.35, np.array([[limits]]))
+    rng = np.random.default_rng(5)
+    x = np.array([draw(rng)[0, 0] for _ in range(4000)])
+    scale = 0.35 * (limits[1] - limits[0])
+    a, b = (limits[0] - centre) / scale, (limits[1] - centre) / scale
+    assert limits[0] <= x.min() and x.max() <= limits[1]
+    assert stats.kstest(x, stats.truncnorm(a, b, loc=centre, scale=scale).cdf).pvalue > 0.01
+
+
 def test_the_nine_archetype_presets_draw_as_they_always_did():
     """cpu-study and far-study (the shipped models' data) keep their poses exactly: the sum of
     their first 50 draws (seed 3) as the sampler before the larger pose space gave it."""

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial import Delaunay, QhullError
 from scipy.spatial.transform import Rotation
-from scipy.stats import truncnorm
+from scipy.special import log_ndtr, ndtri_exp
 
 from bedlamcc.bodies.archetypes import MIRROR_SIGN, SUPPORT, archetype_pose
 from bedlamcc.config.body import ARCHETYPE_NAMES, POSE_KINDS
@@ -381,11 +381,24 @@ class ProceduralPoses:
 
 def _truncated_normals(centre: np.ndarray, spread, limits: np.ndarray):
     """``draw(rng)``: normals about ``centre`` (J, 3) with std ``spread`` (a number or (J, 1))
-    x the range of ``limits`` (J, 3, 2), truncated at the limits (radians)."""
+    x the range of ``limits`` (J, 3, 2), truncated at the limits (radians).
+
+    The inverse CDF of one uniform u per component, in log space: Phi(x) = (1 - u) Phi(a) +
+    u Phi(b) for the interval [a, b] in standard units, mirrored to the left of the mean
+    when it lies right of it, so that far tails are drawn exactly (scipy.stats.truncnorm's
+    distribution, whose import alone costs every worker ~0.5 s)."""
     low, high = limits[..., 0], limits[..., 1]
     scale = np.maximum(spread * (high - low), 1e-9)
     a, b = (low - centre) / scale, (high - centre) / scale
-    return lambda rng: truncnorm.rvs(a, b, loc=centre, scale=scale, random_state=rng)
+    mirrored = a > 0
+    log_low, log_high = log_ndtr(np.where(mirrored, -b, a)), log_ndtr(np.where(mirrored, -a, b))
+
+    def draw(rng: np.random.Generator) -> np.ndarray:
+        u = rng.uniform(size=a.shape)
+        with np.errstate(divide="ignore"):  # u = 0: log(u) = -inf, the term vanishes
+            x = ndtri_exp(np.logaddexp(log_low + np.log1p(-u), log_high + np.log(u)))
+        return centre + scale * np.clip(np.where(mirrored, -x, x), a, b)
+    return draw
 
 
 def make_pose_source(cfg: "PoseConfig"):
