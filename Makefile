@@ -28,9 +28,11 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(PY) -m ruff check .
 
-# Up to 4 test processes (pytest-xdist; "auto" is one per core); the Ray tests share one.
+# One test process more than the cores, up to 4 (pytest-xdist): the tests wait on their
+# subprocesses part of the time, and the extra process fills it. The Ray tests share one.
+TEST_WORKERS ?= $(shell $(PYTHON) -c "import os; print(min(4, len(os.sched_getaffinity(0)) + 1))" 2>/dev/null || echo 2)
 test: lint
-	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadgroup
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 
 # No Blender renders, no slow checks: the quick loop while editing.
 test-fast: $(STAMP)

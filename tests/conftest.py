@@ -21,6 +21,8 @@ from bedlamcc.bodies import BodyConfig, make_body_model
 from bedlamcc.bodies.synthetic_smplx import write_synthetic_smplx
 
 RENDERING_FIXTURES = {"tiny_dataset", "tiny_models"}
+STEP = "checkpoints/step_00000002.pt"
+"""The tiny models' checkpoint (two steps)."""
 
 
 def pytest_configure(config):
@@ -60,15 +62,19 @@ def smplx_model(smplx_model_file):
 
 @pytest.fixture(scope="session")
 def tiny_dataset(tmp_path_factory):
-    """A real generated dataset (tests.helpers.TINY_RENDER on the quickstart preset)."""
-    from bedlamcc.config.dataset import load_config
-    from bedlamcc.generation import generate
-    from tests.helpers import TINY_RENDER
+    """A real generated dataset (tests.helpers.TINY_RENDER on the quickstart preset), rendered
+    once per session (tests.helpers.built_once)."""
+    from tests.helpers import built_once
 
-    out = tmp_path_factory.mktemp("render") / "tiny"
-    summary = generate(load_config("quickstart", TINY_RENDER), out, workers=1, show_progress=False)
-    assert summary.manifest is not None
-    return out
+    def render(folder):
+        from bedlamcc.config.dataset import load_config
+        from bedlamcc.generation import generate
+        from tests.helpers import TINY_RENDER
+
+        summary = generate(load_config("quickstart", TINY_RENDER), folder / "tiny", workers=1, show_progress=False)
+        assert summary.manifest is not None
+
+    return built_once(tmp_path_factory, "render", render) / "tiny"
 
 
 @pytest.fixture(scope="session")
@@ -77,22 +83,26 @@ def tiny_models(tiny_dataset, tmp_path_factory):
     ``tiny_dataset``, a base and a control lifter and Tz from the joints (two steps on drawn
     examples): paths of their checkpoints under "tz", "base", "pose", "lifter_base", "lifter",
     "tz_joints"."""
-    from blade.cli import main as blade_main
+    from tests.helpers import built_once
 
-    root = tmp_path_factory.mktemp("models")
-    common = ["--data", str(tiny_dataset), "--set", "steps=2", "--set", "checkpoint_every=2"]
-    assert blade_main(["train-tz", "--config", "tz-tiny", "--out", str(root / "tz"), *common]) == 0
-    assert blade_main(["train-pose", "--config", "pose-tiny", "--out", str(root / "base"), *common]) == 0
-    base = root / "base" / "checkpoints" / "step_00000002.pt"
-    assert blade_main(["train-pose", "--config", "pose-tiny", "--out", str(root / "control"), *common,
-                       "--set", "stage=control", "--set", f"base_checkpoint={base}"]) == 0
-    step = "checkpoints/step_00000002.pt"
-    lifter = ["--config", "lifter-tiny", "--set", "steps=2"]
-    assert blade_main(["train-lifter", *lifter, "--out", str(root / "lifter-base")]) == 0
-    lifter_base = root / "lifter-base" / step
-    assert blade_main(["train-lifter", *lifter, "--out", str(root / "lifter"), "--set", "stage=control",
-                       "--set", f"base_checkpoint={lifter_base}"]) == 0
-    assert blade_main(["train-tz-joints", "--config", "tzjoints-tiny", "--set", "steps=2",
-                       "--out", str(root / "tz-joints")]) == 0
-    return {"tz": root / "tz" / step, "base": base, "pose": root / "control" / step,
-            "lifter_base": lifter_base, "lifter": root / "lifter" / step, "tz_joints": root / "tz-joints" / step}
+    def train(root):
+        from blade.cli import main as blade_main
+
+        common = ["--data", str(tiny_dataset), "--set", "steps=2", "--set", "checkpoint_every=2"]
+        assert blade_main(["train-tz", "--config", "tz-tiny", "--out", str(root / "tz"), *common]) == 0
+        assert blade_main(["train-pose", "--config", "pose-tiny", "--out", str(root / "base"), *common]) == 0
+        base = root / "base" / STEP
+        assert blade_main(["train-pose", "--config", "pose-tiny", "--out", str(root / "control"), *common,
+                           "--set", "stage=control", "--set", f"base_checkpoint={base}"]) == 0
+        lifter = ["--config", "lifter-tiny", "--set", "steps=2"]
+        assert blade_main(["train-lifter", *lifter, "--out", str(root / "lifter-base")]) == 0
+        lifter_base = root / "lifter-base" / STEP
+        assert blade_main(["train-lifter", *lifter, "--out", str(root / "lifter"), "--set", "stage=control",
+                           "--set", f"base_checkpoint={lifter_base}"]) == 0
+        assert blade_main(["train-tz-joints", "--config", "tzjoints-tiny", "--set", "steps=2",
+                           "--out", str(root / "tz-joints")]) == 0
+
+    root = built_once(tmp_path_factory, "models", train)
+    return {"tz": root / "tz" / STEP, "base": root / "base" / STEP, "pose": root / "control" / STEP,
+            "lifter_base": root / "lifter-base" / STEP, "lifter": root / "lifter" / STEP,
+            "tz_joints": root / "tz-joints" / STEP}

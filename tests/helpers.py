@@ -2,6 +2,10 @@
 from __future__ import annotations
 
 import importlib.util
+import os
+import shutil
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -91,4 +95,27 @@ def write_fake_dataset(folder, splits=("train", "train", "test"), shards=2, per_
         records.append(writer.close(shard * per_shard))
     write_manifest(folder, {"name": "fake"}, records, "test")
     np.savez(folder / "topology.npz", faces=np.zeros((1, 3), np.int32), vertex_part=np.zeros(50, np.uint8))
+    return folder
+
+
+def built_once(tmp_path_factory, name: str, build: Callable[[Path], None]) -> Path:
+    """The folder ``name``, filled by ``build(folder)`` once per test session and read-only for
+    the tests. Under pytest-xdist (``make test``) every worker would build its own session and
+    module fixtures; here the first worker that asks builds the folder under a file lock in the
+    workers' common base folder, and the others wait for it and reuse it. A build that raised
+    leaves no ``.done`` mark, so the next worker that asks builds it again."""
+    if os.environ.get("PYTEST_XDIST_WORKER") is None:
+        folder = tmp_path_factory.mktemp(name)
+        build(folder)
+        return folder
+    from filelock import FileLock
+
+    root = tmp_path_factory.getbasetemp().parent
+    folder, done = root / name, root / f"{name}.done"
+    with FileLock(str(root / f"{name}.lock")):
+        if not done.exists():
+            shutil.rmtree(folder, ignore_errors=True)
+            folder.mkdir()
+            build(folder)
+            done.touch()
     return folder

@@ -11,7 +11,7 @@ import pytest
 
 from blade.export import read_provenance
 from blade.models.default import DEFAULT_DIR, default_checkpoint
-from tests.helpers import requires_bpy
+from tests.helpers import built_once, requires_bpy
 
 MAX_BYTES = 5_000_000
 TASKS = ("tz", "pose")
@@ -74,11 +74,10 @@ def reference_renders(tmp_path_factory):
     assert records[0]["data"] == records[1]["data"]
     name = records[0]["data"]["name"].removeprefix("bedlamcc-")
     count = max(len(r["samples"]) for r in records)
-    out = tmp_path_factory.mktemp("reference") / name
     cfg = load_config(name, [f"num_samples={count}"])
     assert cfg.seed == records[0]["data"]["seed"]
-    generate(cfg, out, workers=1, show_progress=False)
-    return out
+    return built_once(tmp_path_factory, "reference",
+                      lambda folder: generate(cfg, folder / name, workers=1, show_progress=False)) / name
 
 
 @pytest.mark.render

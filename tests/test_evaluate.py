@@ -10,18 +10,19 @@ from pathlib import Path
 import pytest
 
 from blade.cli import main as blade_main
-from tests.helpers import requires_bpy
+from tests.helpers import built_once, requires_bpy
 
 pytestmark = [pytest.mark.render, requires_bpy]
 
 
 @pytest.fixture(scope="module")
 def report(tiny_dataset, tiny_models, tmp_path_factory):
-    out = tmp_path_factory.mktemp("evaluation") / "report"
-    assert blade_main(["evaluate", "--data", str(tiny_dataset), "--split", "test", "--tz",
-                       str(tiny_models["tz"]), "--pose", str(tiny_models["pose"]), "--base-pose",
-                       str(tiny_models["base"]), "--out", str(out), "--limit", "2"]) == 0
-    return out
+    def evaluate(folder):
+        assert blade_main(["evaluate", "--data", str(tiny_dataset), "--split", "test", "--tz",
+                           str(tiny_models["tz"]), "--pose", str(tiny_models["pose"]), "--base-pose",
+                           str(tiny_models["base"]), "--out", str(folder / "report"), "--limit", "2"]) == 0
+
+    return built_once(tmp_path_factory, "evaluation", evaluate) / "report"
 
 
 def summary_of(out: Path) -> dict:

@@ -183,29 +183,40 @@ def _interactive_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-@pytest.mark.render
-@requires_bpy
-def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
+def interrupted_run(root, dead_pid, count: int):
+    """``bedlamcc generate`` of ``count`` samples (2 per shard) on 2 workers in ``root``, with a
+    killed run's leftovers planted, and Ctrl-C as soon as its first shard lands. Returns the
+    output and temp folders, the stale files, the finished process and its stderr."""
     import os
     import signal
     import time
 
-    out, tmp = tmp_path / "out", tmp_path / "tmp"
+    out, tmp = root / "out", root / "tmp"
     (out / "shards").mkdir(parents=True)
     tmp.mkdir()
     stale = [out / f".dataset.yaml.tmp-{HOST}-{dead_pid}", out / "shards" / f".shard-000003.tar.partial-{HOST}-{dead_pid}"]
     for path in stale:
         path.write_bytes(b"left by a killed run")
     (tmp / f"{PREFIX}{HOST}-{dead_pid}" / "worker-7" / "blender_x").mkdir(parents=True)
-
-    process = run_generate(out, tmp, "--num-samples", "160", "--workers", "2", start_new_session=True,
+    process = run_generate(out, tmp, "--num-samples", str(count), "--workers", "2", start_new_session=True,
                            preexec_fn=_interactive_sigint)
     deadline = time.monotonic() + 240
     while not list((out / "shards").glob("shard-*.json")) and time.monotonic() < deadline:
         time.sleep(0.2)
-    # 160 samples in 80 shards: rendering still has seconds to go when the first shard lands
     os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C does: the whole process group
     _, err = process.communicate(timeout=120)
+    return out, tmp, stale, process, err
+
+
+@pytest.mark.render
+@requires_bpy
+def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
+    import os
+
+    for count in (64, 320):  # a machine that renders 60 samples before the signal lands gets 320
+        out, tmp, stale, process, err = interrupted_run(tmp_path / str(count), dead_pid, count)
+        if process.returncode != 0:
+            break
     lines = our_lines(err)
     assert process.returncode == 130 and "Traceback" not in err, err
     assert len(lines) == 1 and lines[0].startswith("bedlamcc generate: error: interrupted: "), err
@@ -215,7 +226,7 @@ def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
     assert not [p for p in (out / "shards").iterdir() if p.name.startswith(".")], "partials of the killed workers"
 
     done = {p.name for p in (out / "shards").glob("shard-*.json")}
-    resumed = run_generate(out, tmp, "--num-samples", "160", "--workers", "2")
+    resumed = run_generate(out, tmp, "--num-samples", str(count), "--workers", "2")
     stdout, err = resumed.communicate(timeout=600)
     assert resumed.returncode == 0, err
     assert f"({len(done)} already complete)" in stdout and "manifest:" in stdout

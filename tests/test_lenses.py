@@ -15,7 +15,7 @@ import pytest
 from bedlamcc.config.dataset import load_config
 from bedlamcc.errors import ConfigError, DatasetError
 from bedlamcc.lens import FISHEYE_MODELS, Lens, distort, polynomial_radius, project, undistort
-from tests.helpers import requires_bpy
+from tests.helpers import built_once, requires_bpy
 
 SIZE = (96, 80)  # not square: the equidistant model scales x by W and y by H
 K = np.array([[50.0, 0, (SIZE[0] - 1) / 2], [0, 50.0, (SIZE[1] - 1) / 2], [0, 0, 1]])
@@ -128,14 +128,16 @@ def lens_overrides(model: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def fisheye_datasets(tmp_path_factory):
-    """One small dataset per lens model but the pinhole, rendered on 2 workers."""
-    from bedlamcc.generation import generate
+    """One small dataset per lens model but the pinhole, both shards in one worker process
+    (which carries its scene from the first shard into the second), once a session."""
+    def render(root):
+        from bedlamcc.generation import generate
 
-    root = tmp_path_factory.mktemp("fisheye")
-    for model in RENDERED:
-        generate(load_config("quickstart", RENDER + lens_overrides(model)), root / model, workers=2,
-                 show_progress=False)
-    return root
+        for model in RENDERED:
+            generate(load_config("quickstart", RENDER + lens_overrides(model)), root / model,
+                     show_progress=False)
+
+    return built_once(tmp_path_factory, "fisheye", render)
 
 
 def shard_hashes(folder) -> list[str]:
@@ -179,8 +181,8 @@ SAME_PATH_AS_EQUISOLID = pytest.mark.slow  # a Cycles panorama type apart, the e
 @pytest.mark.parametrize("model", [pytest.param(m, marks=SAME_PATH_AS_EQUISOLID)
                                    if m in ("fisheye_equidistant", "fisheye_polynomial") else m for m in RENDERED])
 def test_shards_are_byte_identical_across_threads_and_slices(fisheye_datasets, tmp_path, model):
-    """The fixture renders on 2 workers with all of Cycles' threads; here two slices on one
-    Cycles thread, merged."""
+    """The fixture renders both shards in one process with all of Cycles' threads; here each
+    shard in a process of its own (two slices) on one Cycles thread, merged."""
     import shutil
 
     from bedlamcc.generation import generate, slice_of
