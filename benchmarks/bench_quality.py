@@ -283,7 +283,8 @@ def fixed_costs(resolution: int, render: dict, count: int = 2) -> dict:
     """Seconds per sample outside Cycles' render call, Cycles' own fixed part and its time at
     ``render``, and their shares of a sample's wall time, over ``count`` samples, after one
     warm-up render of each (which builds the HDRI's importance map, as a worker does once per
-    HDRI and process).
+    HDRI and process). Outside Cycles: placing, reading the EXR Cycles wrote back into
+    images, labels and encoding.
 
     Cycles' fixed part (scene sync, mesh upload and BVH build, film and EXR write) is the
     intercept of its time over samples per pixel, without denoising: t(1) - (t(4) - t(1)) / 3.
@@ -301,11 +302,13 @@ def fixed_costs(resolution: int, render: dict, count: int = 2) -> dict:
         placing = time.perf_counter() - start
         one_spp.append(renderer.render(index, {"samples": 1, "denoise": False})[1])
         four_spp.append(renderer.render(index, {"samples": 4, "denoise": False})[1])
+        start = time.perf_counter()
         images, seconds = renderer.render(index, render)
+        reading = time.perf_counter() - start - seconds
         start = time.perf_counter()
         labels = make_labels(renderer.cfg, spec, mesh, pose, images.seg, images.depth, renderer.state["renderer"].device)
         encode_sample(images.rgb, images.depth, images.seg, labels)
-        outside.append(placing + time.perf_counter() - start)
+        outside.append(placing + reading + time.perf_counter() - start)
         full.append(seconds)
     out, one, four, cycles = (float(np.mean(v)) for v in (outside, one_spp, four_spp, full))
     fixed = max(0.0, one - (four - one) / 3)
