@@ -136,12 +136,27 @@ def _make_ground(scene: bpy.types.Scene) -> bpy.types.Object:
     return ground
 
 
+def _fill_triangles(mesh, vertices: np.ndarray, faces: np.ndarray) -> None:
+    """What ``mesh.from_pydata(vertices, [], faces)`` makes of triangles (edges from the faces,
+    flat-shaded), from numpy buffers: from_pydata's lists of tuples cost a worker 0.2 s for
+    Anny's 14k vertices and 27k faces."""
+    faces = np.asarray(faces, np.int32)
+    mesh.vertices.add(len(vertices))
+    mesh.loops.add(faces.size)
+    mesh.polygons.add(len(faces))
+    mesh.vertices.foreach_set("co", np.asarray(vertices, np.float32).ravel())
+    mesh.polygons.foreach_set("loop_start", np.arange(0, faces.size, 3, dtype=np.int32))
+    mesh.polygons.foreach_set("vertices", faces.ravel())
+    mesh.shade_flat()
+    mesh.update(calc_edges=True)
+
+
 def _make_body(scene, vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray,
                part_names: tuple[str, ...], uv: np.ndarray | None):
     """The body mesh with the label topology; material slot = part id, smooth shading,
     face-corner UVs (F, 3, 2) when the model has them."""
     mesh = bpy.data.meshes.new("body")
-    mesh.from_pydata(vertices.tolist(), [], faces.tolist())
+    _fill_triangles(mesh, vertices, faces)
     if uv is not None:
         mesh.uv_layers.new(name="UVMap").data.foreach_set("uv", np.asarray(uv, np.float32).ravel())
     materials = build_part_materials(mesh, part_names)
