@@ -1,7 +1,7 @@
 """Session-wide fixtures shared by all test modules.
 
 - ``anny_model``: the one Anny body model of the session (default ``BodyConfig``). Its first
-  construction on a machine builds Anny's cache under ``ANNY_CACHE_DIR`` (~1 min, ~800 MB);
+  construction on a machine builds Anny's cache under ``ANNY_CACHE_DIR`` (~20 s, ~800 MB; bedlamcc.bodies.anny_cache);
   afterwards it loads in about a second.
 - ``smplx_model_file``: a synthetic SMPL-X-format npz (~660 vertices, 55 joints) in a temp dir.
 - ``smplx_model``: the SMPL-X backend built on that file.

@@ -82,12 +82,16 @@ def quiet_warp() -> None:
 @functools.lru_cache(maxsize=1)
 def load_anny() -> torch.nn.Module:
     """The Anny model (default rig and triangulated topology), float32, built once per
-    process. The first construction on a machine builds Anny's cache (~800 MB, ~1 min) under
-    ``ANNY_CACHE_DIR`` (default ~/.cache/anny); later ones load it in under a second."""
+    process. The first construction on a machine builds Anny's cache (~800 MB) under
+    ``ANNY_CACHE_DIR`` (default ~/.cache/anny; bedlamcc.bodies.anny_cache makes that seconds
+    rather than ~100 s); later ones load it in under a second."""
     quiet_warp()
     import anny
 
-    return anny.Anny(pose_parameterization="local-ref").to(torch.float32).eval()
+    from bedlamcc.bodies.anny_cache import faster_blend_shapes
+
+    with faster_blend_shapes():  # only a first use builds blend shapes: in seconds, not ~100 s
+        return anny.Anny(pose_parameterization="local-ref").to(torch.float32).eval()
 
 
 def _bone_parts(labels: list[str], parents: list[int]) -> np.ndarray:
