@@ -30,7 +30,8 @@ lint: $(STAMP)
 
 # One test process more than the cores, up to 4 (pytest-xdist): the tests wait on their
 # subprocesses part of the time, and the extra process fills it. The Ray tests share one.
-TEST_WORKERS ?= $(shell $(PYTHON) -c "import os; print(min(4, len(os.sched_getaffinity(0)) + 1))" 2>/dev/null || echo 2)
+# (The system Python counts the cores: the venv may not exist yet when make reads this.)
+TEST_WORKERS ?= $(shell $(PYTHON) -c "import os; n = len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else os.cpu_count(); print(min(4, (n or 1) + 1))" 2>/dev/null || echo 2)
 test: lint
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 

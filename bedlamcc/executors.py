@@ -77,11 +77,9 @@ def _run_shard_job(job: tuple[dict, str, ShardPlan]) -> dict:
 
 def run_local(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], workers: int,
               show_progress: bool, on_record=None) -> list[dict]:
-    """Render ``pending`` shards on ``workers`` spawned processes (no more than there are
-    shards: each process costs seconds of imports and a body model), with a progress bar;
+    """Render ``pending`` shards on ``workers`` spawned processes, with a progress bar;
     ``on_record(record)`` is called as each shard completes."""
     context = multiprocessing.get_context("spawn")
-    workers = max(1, min(workers, len(pending)))
     progress_queue = context.Queue()
     tasks_per_child = max(1, cfg.render.restart_every // cfg.shard_size)
     jobs = [(config_record(cfg), str(out_dir), plan) for plan in pending]

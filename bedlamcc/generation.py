@@ -252,6 +252,7 @@ def _render_missing(cfg: DatasetConfig, out_dir: Path, body_model, plans: list[S
     remove_stale_temporaries(out_dir)
     write_topology(body_model, out_dir)
     pending, redo_note = pending_shards(out_dir, chosen, config_hash)
+    workers = max(1, min(workers, len(pending)))  # a process costs seconds of imports and a body model
     announce = first_shard_announcer(sum(p.count for p in pending), out_dir, workers,
                                      say or _to_stderr)
     try:
@@ -340,15 +341,16 @@ def _to_stderr(line: str) -> None:
 def pending_shards(out_dir: Path, plans: list[ShardPlan], config_hash: str) -> tuple[list[ShardPlan], str | None]:
     """The shards of ``plans`` not complete for the config ``config_hash`` (or complete but
     holding another sample range: a grown dataset's old last shard), and a note naming those
-    redone because they were made from another (or an unrecorded) config."""
+    redone because they were made from another (or an unrecorded) config or draws version."""
     states = [shard_state(out_dir / "shards" / f"{p.name}.tar", config_hash) for p in plans]
     pending = [p for p, (state, record) in zip(plans, states)
                if state != SHARD_COMPLETE or not holds_plan(record, p)]
     foreign = [p.name for p, (state, _) in zip(plans, states) if state == SHARD_OTHER_CONFIG]
     if not foreign:
         return pending, None
-    return pending, (f"{len(foreign)} shard(s) were made from another config (or before configs "
-                     f"were recorded) and are redone: {', '.join(foreign[:5])}"
+    return pending, (f"{len(foreign)} shard(s) were made from another config (or by a generator "
+                     f"that drew other samples, or before configs were recorded) and are redone: "
+                     f"{', '.join(foreign[:5])}"
                      f"{' ...' if len(foreign) > 5 else ''}")
 
 

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import importlib.util
 import os
-import shutil
 from collections.abc import Callable
 from pathlib import Path
 
@@ -99,11 +98,12 @@ def write_fake_dataset(folder, splits=("train", "train", "test"), shards=2, per_
 
 
 def built_once(tmp_path_factory, name: str, build: Callable[[Path], None]) -> Path:
-    """The folder ``name``, filled by ``build(folder)`` once per test session and read-only for
-    the tests. Under pytest-xdist (``make test``) every worker would build its own session and
-    module fixtures; here the first worker that asks builds the folder under a file lock in the
-    workers' common base folder, and the others wait for it and reuse it. A build that raised
-    leaves no ``.done`` mark, so the next worker that asks builds it again."""
+    """The folder ``name``, filled by ``build(folder)`` once per test session; the tests read it
+    and never write into it (one that needs to writes into a copy). Under pytest-xdist
+    (``make test``) every worker would build its own session and module fixtures; here the
+    first worker that asks builds the folder under a file lock in the workers' common base
+    folder, and the others wait for it and reuse it. A build that raised leaves a ``.failed``
+    mark, and every later ask fails at once instead of building it again."""
     if os.environ.get("PYTEST_XDIST_WORKER") is None:
         folder = tmp_path_factory.mktemp(name)
         build(folder)
@@ -111,11 +111,16 @@ def built_once(tmp_path_factory, name: str, build: Callable[[Path], None]) -> Pa
     from filelock import FileLock
 
     root = tmp_path_factory.getbasetemp().parent
-    folder, done = root / name, root / f"{name}.done"
+    folder, done, failed = root / name, root / f"{name}.done", root / f"{name}.failed"
     with FileLock(str(root / f"{name}.lock")):
+        if failed.exists():
+            pytest.fail(f"the shared fixture folder {name} failed to build in another worker: {failed.read_text()}")
         if not done.exists():
-            shutil.rmtree(folder, ignore_errors=True)
             folder.mkdir()
-            build(folder)
+            try:
+                build(folder)
+            except BaseException as error:
+                failed.write_text(f"{type(error).__name__}: {error}"[:2000])
+                raise
             done.touch()
     return folder

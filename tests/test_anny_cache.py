@@ -4,6 +4,7 @@ only for the Anny source it was checked against, and undone after the build."""
 from __future__ import annotations
 
 import gzip
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -36,11 +37,16 @@ def test_the_checked_source_is_the_installed_one():
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
-def test_blend_shapes_are_bit_identical_to_annys_parse(dtype):
+def test_blend_shapes_are_bit_identical_to_annys_parse(dtype, monkeypatch):
     assert len(TARGETS) > 1000
-    for path in TARGETS[::60]:
+    original = full_model.load_blend_shape
+
+    def no_fallback():
+        raise AssertionError("an Anny file went to Anny's parser")
+    monkeypatch.setattr(anny_cache, "_anny_loader", no_fallback)  # every file below is read by numpy
+    for path in [p for p in TARGETS[::60] if gzip.open(p, "rt").read().strip()]:
         ours = anny_cache.load_blend_shape(path, VERTICES, world(dtype), dtype)
-        theirs = full_model.load_blend_shape(path, VERTICES, world(dtype), dtype)
+        theirs = original(path, VERTICES, world(dtype), dtype)
         assert ours.dtype == theirs.dtype and torch.equal(ours, theirs), path
 
 
@@ -56,7 +62,8 @@ def test_a_vertex_named_twice_is_parsed_by_anny(tmp_path):
     assert torch.equal(ours, full_model.load_blend_shape(path, 10, world(), torch.float64))
 
 
-@pytest.mark.parametrize("text", ["3 0.1 0.2\n4 5 0.2 0.3 0.4\n", "12 0.1 0.2 0.3\n", "x 1 2 3\n", "\n"])
+@pytest.mark.parametrize("text", ["3 0.1 0.2\n4 5 0.2 0.3 0.4\n", "12 0.1 0.2 0.3\n", "x 1 2 3\n", "\n",
+                                  "3.0 1 2 3\n", "nan 1 2 3\n", "3 1 2 3\n\n4 1 2 3\n"])
 def test_a_malformed_file_fails_as_in_anny(tmp_path, text):
     path = write_target(tmp_path / "bad.target.gz", text)
     with pytest.raises(Exception) as theirs:
@@ -79,6 +86,9 @@ def test_the_swap_lasts_the_block_and_is_made_only_for_the_checked_source(monkey
     monkeypatch.setattr(full_model, "load_blend_shape", another_version)
     with anny_cache.faster_blend_shapes() as swapped:
         assert not swapped and full_model.load_blend_shape is another_version
+    monkeypatch.setattr(full_model, "load_blend_shape", len)  # a builtin: no Python source to check
+    with anny_cache.faster_blend_shapes() as swapped:
+        assert not swapped
 
 
 @pytest.mark.slow  # two cache builds from nothing: ~20 s with the swap, ~100 s without
@@ -90,9 +100,9 @@ def test_a_cache_built_with_the_swap_holds_the_same_tensors(tmp_path):
              "anny_backend.load_anny()")
     for name in ("ours", "anny"):
         subprocess.run([sys.executable, "-c", build, name], check=True, capture_output=True,
-                       env={**__import__("os").environ, "ANNY_CACHE_DIR": str(tmp_path / name)})
+                       env={**os.environ, "ANNY_CACHE_DIR": str(tmp_path / name)})
     files = sorted((tmp_path / "anny").rglob("*.safetensors"))
-    assert len(files) == 3
+    assert files and len(files) == len(list((tmp_path / "ours").rglob("*.safetensors")))
     for theirs_path in files:
         ours = load_file(tmp_path / "ours" / theirs_path.relative_to(tmp_path / "anny"))
         theirs = load_file(theirs_path)

@@ -267,21 +267,26 @@ def test_the_mix_sets_how_often_each_kind_is_drawn():
 
 
 @pytest.mark.parametrize("centre, limits", [
-    (0.0, (-1.0, 1.0)),  # the middle of the limits, as the continuous poses' arms and trunk
+    (0.0, (-1.0, 1.0)),  # the middle of the limits: the continuous poses' arms and trunk
+    (0.4, (-1.0, 1.0)),  # off the middle, within the limits: their legs (a <= 0 <= b always)
     (0.5, (0.6, 2.0)),  # an interval right of the mean (mirrored)
-    (-1.0, (-1.2, -1.1)),  # left of the mean, its far tail
-    (3.0, (-4.0, -3.9)),  # 200 standard deviations out: a linear-space CDF would be 0 at both ends
+    (-1.0, (-1.2, -1.1)),  # left of the mean, in its tail
+    (3.0, (-4.0, -3.9)),  # 200 standard deviations out: a linear-space CDF is 0 at both ends
+    (-3.0, (3.9, 4.0)),  # the same on the right (mirrored)
 ])
 def test_continuous_joint_angles_follow_the_truncated_normal(centre, limits):
+    """Each draw is the truncated normal's quantile of one uniform (scipy.stats.truncnorm.ppf
+    of the same uniforms, to 1e-9 of the limits' range), inside the limits."""
     from scipy import stats
 
     draw = poses._truncated_normals(np.array([[centre]]), 0.35, np.array([[limits]]))
-    rng = np.random.default_rng(5)
-    x = np.array([draw(rng)[0, 0] for _ in range(4000)])
+    x = np.array([draw(np.random.default_rng(seed))[0, 0] for seed in range(300)])
+    u = np.array([np.random.default_rng(seed).uniform(size=(1, 1))[0, 0] for seed in range(300)])
     scale = 0.35 * (limits[1] - limits[0])
     a, b = (limits[0] - centre) / scale, (limits[1] - centre) / scale
+    expected = stats.truncnorm.ppf(u, a, b, loc=centre, scale=scale)
     assert limits[0] <= x.min() and x.max() <= limits[1]
-    assert stats.kstest(x, stats.truncnorm(a, b, loc=centre, scale=scale).cdf).pvalue > 0.01
+    np.testing.assert_allclose(x, expected, rtol=0, atol=1e-9 * (limits[1] - limits[0]))
 
 
 def test_the_nine_archetype_presets_draw_as_they_always_did():

@@ -150,8 +150,9 @@ def test_a_pose_network_of_another_body_model_is_one_line(capsys, tiny_dataset, 
     assert not (tmp_path / "r" / "table.md").exists()  # no partial report presented as complete
 
 
-def test_other_arguments_are_refused_in_the_same_report_folder(capsys, report, tiny_dataset, tiny_models):
-    err = one_line_error(capsys, ["evaluate", "--data", str(tiny_dataset), "--out", str(report),
+def test_other_arguments_are_refused_in_the_same_report_folder(capsys, report, tiny_dataset, tiny_models, tmp_path):
+    shutil.copytree(report, tmp_path / "report")  # the shared report is never written into
+    err = one_line_error(capsys, ["evaluate", "--data", str(tiny_dataset), "--out", str(tmp_path / "report"),
                                   "--tz", "gt", "--pose", str(tiny_models["pose"]), "--limit", "2"])
     assert "other arguments" in err
 

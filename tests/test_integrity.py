@@ -213,7 +213,10 @@ def interrupted_run(root, dead_pid, count: int):
 def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
     import os
 
-    for count in (64, 320):  # a machine that renders 60 samples before the signal lands gets 320
+    # The signal must land while shards are still being rendered: here ~30 samples per worker
+    # are left when the first shard lands. A machine fast enough to finish all 64 before the
+    # signal arrives (exit 0: nothing interrupted, nothing to test) runs it again with 320.
+    for count in (64, 320):
         out, tmp, stale, process, err = interrupted_run(tmp_path / str(count), dead_pid, count)
         if process.returncode != 0:
             break

@@ -16,6 +16,7 @@ import gzip
 import hashlib
 import inspect
 import io
+import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -27,30 +28,39 @@ CHECKED_SOURCE_SHA256 = "8672c29d9597a9cc84ac221590d13b74cf833b37248e5ae7612aef2
 output :func:`load_blend_shape` reproduces."""
 
 
+_INTEGER_ID = re.compile(r"^[ \t]*\d+[ \t]", re.MULTILINE)
+"""A line that starts with a vertex id in plain decimal digits."""
+
+
 def load_blend_shape(filename, vertices_count: int, world_transformation, dtype: torch.dtype) -> torch.Tensor:
     """Anny's ``load_blend_shape``: the (vertices_count, 3) offsets of a gzipped text file of
     ``id dx dy dz`` lines (decimetres, vertices not named are 0), in ``dtype``, through
     ``world_transformation``. Each number is parsed to a double and then cast to ``dtype``, as
-    Anny's per-line ``torch.as_tensor`` does. An empty file, one whose lines are not all four
-    numbers, or one that names a vertex twice is handed to Anny's own parser (its result, its
-    errors)."""
+    Anny's per-line ``torch.as_tensor`` does. A file that is empty, has a line that is not a
+    decimal id and three numbers, names a vertex twice or one beyond ``vertices_count`` is
+    handed to Anny's own parser (its result, its errors)."""
     with gzip.open(filename, "rt") as archive:
         text = archive.read()
-    rows = None
-    if text.strip():  # numpy's C reader: CPython's decimal-to-double, and 4 numbers on every line
-        try:
-            rows = np.loadtxt(io.StringIO(text), dtype=np.float64, ndmin=2, comments=None)
-        except ValueError:
-            pass
-    if rows is not None and (rows.shape[1:] != (4,) or len(rows) != len(text.splitlines())):
-        rows = None  # blank lines, which numpy skips and Anny refuses
-    ids = rows[:, 0].astype(np.int64) if rows is not None else None
-    if (rows is None or np.any(ids != rows[:, 0]) or np.any(ids < 0) or np.any(ids >= vertices_count)
-            or len(np.unique(ids)) != len(ids)):
+    rows = _id_and_offset_rows(text)
+    ids = None if rows is None else rows[:, 0].astype(np.int64)
+    if ids is None or np.any(ids >= vertices_count) or len(np.unique(ids)) != len(ids):
         return _anny_loader()(filename, vertices_count, world_transformation, dtype)
     blend_shape = torch.zeros((vertices_count, 3), dtype=dtype)
     blend_shape[torch.from_numpy(ids)] = torch.from_numpy(rows[:, 1:]).to(dtype)
     return world_transformation.apply(blend_shape)
+
+
+def _id_and_offset_rows(text: str) -> np.ndarray | None:
+    """The (N, 4) doubles of ``text``'s N lines when each is a decimal id and three numbers,
+    read by numpy's C text reader (CPython's own decimal-to-double conversion); None otherwise."""
+    lines = text.splitlines()
+    if not lines or len(_INTEGER_ID.findall(text)) != len(lines):
+        return None
+    try:
+        rows = np.loadtxt(io.StringIO(text), dtype=np.float64, ndmin=2, comments=None)
+    except ValueError:
+        return None
+    return rows if rows.shape == (len(lines), 4) else None
 
 
 def _anny_loader():
@@ -60,8 +70,12 @@ def _anny_loader():
     return getattr(full_model, "_bedlamcc_original_load_blend_shape", full_model.load_blend_shape)
 
 
-def source_sha256(function) -> str:
-    return hashlib.sha256(inspect.getsource(function).encode()).hexdigest()
+def source_sha256(function) -> str | None:
+    """sha256 (hex) of ``function``'s source text; None where the source is not installed."""
+    try:
+        return hashlib.sha256(inspect.getsource(function).encode()).hexdigest()
+    except (OSError, TypeError):
+        return None
 
 
 @contextmanager

@@ -383,15 +383,16 @@ def _truncated_normals(centre: np.ndarray, spread, limits: np.ndarray):
     """``draw(rng)``: normals about ``centre`` (J, 3) with std ``spread`` (a number or (J, 1))
     x the range of ``limits`` (J, 3, 2), truncated at the limits (radians).
 
-    The inverse CDF of one uniform u per component, in log space: Phi(x) = (1 - u) Phi(a) +
-    u Phi(b) for the interval [a, b] in standard units, mirrored to the left of the mean
-    when it lies right of it, so that far tails are drawn exactly (scipy.stats.truncnorm's
-    distribution, whose import alone costs every worker ~0.5 s)."""
+    The quantile of one uniform u per component, in log space: Phi(x) = (1 - u) Phi(a) +
+    u Phi(b) for the interval [a, b] in standard units, or, for an interval right of the mean,
+    the same for -x on [-b, -a] (where Phi is precise), so that far tails are drawn exactly:
+    scipy.stats.truncnorm.ppf(u), without the ~0.5 s that importing scipy.stats costs every
+    worker. The continuous poses' centres lie within their limits (a <= 0 <= b)."""
     low, high = limits[..., 0], limits[..., 1]
     scale = np.maximum(spread * (high - low), 1e-9)
     a, b = (low - centre) / scale, (high - centre) / scale
     mirrored = a > 0
-    log_low, log_high = log_ndtr(np.where(mirrored, -b, a)), log_ndtr(np.where(mirrored, -a, b))
+    log_low, log_high = log_ndtr(np.where(mirrored, -a, a)), log_ndtr(np.where(mirrored, -b, b))
 
     def draw(rng: np.random.Generator) -> np.ndarray:
         u = rng.uniform(size=a.shape)

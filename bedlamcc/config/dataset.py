@@ -366,12 +366,20 @@ def config_record(cfg: DatasetConfig) -> dict:
     return cfg.model_dump(mode="json")
 
 
+DRAWS_VERSION = 2
+"""Version of what the samplers draw for a config and seed (bodies, poses, cameras, lighting),
+raised by every code change that makes the same config draw other samples, so that a resumed or
+grown dataset never keeps shards drawn the old way. 2: the continuous poses' truncated normals
+by the inverse CDF (bedlamcc.bodies.poses)."""
+
+
 def config_sha256(cfg: DatasetConfig) -> str:
-    """sha256 (hex) of the config record as key-sorted JSON, ``num_samples`` left out: the
-    identity of what a shard was rendered from (stored in every shard's completion record and
-    in the manifest). Samples are seeded by index, so a shard does not depend on how many
-    samples the dataset has; a grown dataset keeps its complete shards (the plan's sample
-    range of each shard is checked on its own)."""
+    """sha256 (hex) of the config record and :data:`DRAWS_VERSION` as key-sorted JSON,
+    ``num_samples`` left out: the identity of what a shard was rendered from (stored in every
+    shard's completion record and in the manifest). Samples are seeded by index, so a shard does
+    not depend on how many samples the dataset has; a grown dataset keeps its complete shards
+    (the plan's sample range of each shard is checked on its own)."""
     record = {k: v for k, v in config_record(cfg).items() if k != "num_samples"}
+    record["draws_version"] = DRAWS_VERSION
     text = json.dumps(record, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()

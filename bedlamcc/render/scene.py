@@ -137,10 +137,13 @@ def _make_ground(scene: bpy.types.Scene) -> bpy.types.Object:
 
 
 def _fill_triangles(mesh, vertices: np.ndarray, faces: np.ndarray) -> None:
-    """What ``mesh.from_pydata(vertices, [], faces)`` makes of triangles (edges from the faces,
-    flat-shaded), from numpy buffers: from_pydata's lists of tuples cost a worker 0.2 s for
-    Anny's 14k vertices and 27k faces."""
+    """What ``mesh.from_pydata(vertices, [], faces)`` makes of (F, 3) triangles (edges from the
+    faces, flat-shaded as from_pydata leaves a mesh; the caller sets its shading), from numpy
+    buffers: from_pydata's lists of tuples cost a worker 0.2 s for Anny's 14k vertices and 27k
+    faces."""
     faces = np.asarray(faces, np.int32)
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise ValueError(f"faces must be (F, 3) triangles, got shape {faces.shape}")
     mesh.vertices.add(len(vertices))
     mesh.loops.add(faces.size)
     mesh.polygons.add(len(faces))
