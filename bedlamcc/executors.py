@@ -107,20 +107,18 @@ def _time_sizes_job(job: tuple[dict, list, int]) -> dict:
 
 def run_timing(cfg: DatasetConfig, sizes: list[tuple[int, int]], samples: int) -> dict:
     """:func:`bedlamcc.render.timing.time_sizes` of ``cfg`` in one spawned render process (bpy
-    is imported there, not here), with the run's scratch folder as its temp folder."""
+    is imported there, not here), with the run's scratch folder as its temp folder. The process
+    is stopped as soon as it has answered: its normal exit (Blender's and torch's teardown) took
+    1-2 s of a ~10 s dry run, and the run's scratch folder, its own included, is removed here."""
     context = multiprocessing.get_context("spawn")
     with run_scratch() as scratch:
         with _sigint_blocked():
             pool = context.Pool(1, initializer=_init_worker, initargs=(None, str(scratch)))
         try:
-            result = pool.apply(_time_sizes_job, ((config_record(cfg), sizes, samples),))
-            pool.close()
-        except BaseException:
-            pool.terminate()
-            raise
+            return pool.apply(_time_sizes_job, ((config_record(cfg), sizes, samples),))
         finally:
+            pool.terminate()
             pool.join()
-    return result
 
 
 def _collect(pool, jobs: list, progress_queue, total: int, show_progress: bool,
