@@ -34,7 +34,7 @@ from tqdm import tqdm
 
 from bedlamcc.config.dataset import DatasetConfig, config_record
 from bedlamcc.errors import BedlamError, ConfigError, RenderError
-from bedlamcc.scratch import enter_worker_scratch, run_scratch
+from bedlamcc.scratch import enter_process_scratch, enter_worker_scratch, run_scratch
 from bedlamcc.shards import ShardPlan
 
 
@@ -49,6 +49,14 @@ def run_shard_task(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None)
     _drop_blender_script_paths()
     from bedlamcc.render.shard_job import render_shard
     return render_shard(cfg_data, out_dir, plan, progress=progress)
+
+
+def _ray_shard_task(cfg_data: dict, out_dir: str, plan: ShardPlan) -> dict:
+    """:func:`run_shard_task` in a Ray worker, with a scratch folder of its own as its temp
+    folder (Blender's and the renderer's folders would otherwise stay in the node's temp folder
+    when Ray kills the worker)."""
+    enter_process_scratch()
+    return run_shard_task(cfg_data, out_dir, plan)
 
 
 _PROGRESS = None  # this worker's progress queue (set by the pool initializer)
@@ -166,7 +174,7 @@ def run_ray(cfg: DatasetConfig, out_dir: Path, pending: list[ShardPlan], address
         raise ConfigError("executor 'ray' needs Ray: pip install '.[cluster]'") from None
     ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
     task = ray.remote(num_cpus=1, max_calls=max(1, cfg.render.restart_every // cfg.shard_size),
-                      max_retries=RAY_RETRIES, retry_exceptions=False)(run_shard_task)
+                      max_retries=RAY_RETRIES, retry_exceptions=False)(_ray_shard_task)
     cfg_data = config_record(cfg)
     plans = {}
     for plan in pending:

@@ -5,7 +5,8 @@ Blender makes a ``blender_*`` folder in TMPDIR per process and the renderer its
 never removes them. So the run makes one folder, ``TMPDIR/bedlamcc-run-HOST-PID``; each worker
 points TMPDIR (and TMP, TEMP, ``tempfile.tempdir``) at its own ``worker-PID`` inside it before
 importing bpy; the run removes the whole folder when it ends, and a run started later removes
-those of runs whose process no longer exists (SIGKILL, power loss).
+those of runs whose process no longer exists (SIGKILL, power loss). A Ray worker, which no run
+starts, makes such a folder of its own (:func:`enter_process_scratch`).
 """
 from __future__ import annotations
 
@@ -52,6 +53,21 @@ def enter_worker_scratch(root: str | Path) -> Path:
     (removed again when the process exits normally; the run removes ``root`` in any case)."""
     folder = Path(root) / f"worker-{os.getpid()}"
     folder.mkdir(parents=True, exist_ok=True)
+    _point_temp_at(str(folder))
+    atexit.register(shutil.rmtree, folder, True)
+    return folder
+
+
+def enter_process_scratch() -> Path:
+    """In a render process that no run started (a Ray worker), before bpy is imported: make
+    ``TMPDIR/bedlamcc-run-HOST-PID`` this process's temp folder, once. It is removed when the
+    process exits normally and, once the process is gone otherwise (Ray kills its idle workers
+    at shutdown), by any later run's :func:`sweep_dead_runs`."""
+    current = Path(tempfile.gettempdir())
+    if _RUN.match(current.name):
+        return current
+    folder = current / f"{PREFIX}{owner_tag()}"
+    folder.mkdir(exist_ok=True)
     _point_temp_at(str(folder))
     atexit.register(shutil.rmtree, folder, True)
     return folder

@@ -5,6 +5,7 @@ import json
 import subprocess
 import sys
 import tarfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -147,6 +148,33 @@ def test_scratch_folders_of_dead_runs_are_swept(tmp_path, dead_pid):
         (folder / "worker-1" / "blender_abc").mkdir(parents=True)
     assert sweep_dead_runs(tmp_path) == [dead]
     assert not dead.exists() and live.exists() and foreign.exists()
+
+
+ENTER_SCRATCH = """
+import os, sys, tempfile
+from bedlamcc.scratch import enter_process_scratch
+folder = enter_process_scratch()
+assert enter_process_scratch() == folder  # once
+tempfile.mkdtemp(prefix="bedlamcc-render-")  # what a killed renderer leaves
+print(folder)
+sys.stdout.flush()
+if sys.argv[1] == "killed":
+    os._exit(0)  # no atexit, as when Ray kills its worker
+"""
+
+
+@pytest.mark.parametrize("ending", ["exits", "killed"])
+def test_a_ray_workers_scratch_folder_goes_however_the_worker_ends(tmp_path, ending):
+    import os
+
+    done = subprocess.run([sys.executable, "-c", ENTER_SCRATCH, ending], env=dict(os.environ, TMPDIR=str(tmp_path)),
+                          capture_output=True, text=True, check=True)
+    folder = Path(done.stdout.strip())
+    assert folder.parent == tmp_path and folder.name.startswith(PREFIX)
+    if ending == "killed":
+        assert any(folder.glob("bedlamcc-render-*"))  # left behind, then swept by the next run
+        assert sweep_dead_runs(tmp_path) == [folder]
+    assert os.listdir(tmp_path) == []
 
 
 # --- real runs: Ctrl-C, clean-up, resume, device check (subprocesses with bpy) ------------------
