@@ -51,11 +51,7 @@ def run_scratch() -> Iterator[Path]:
 def enter_worker_scratch(root: str | Path) -> Path:
     """In a worker, before bpy is imported: make ``root/worker-PID`` this process's temp folder
     (removed again when the process exits normally; the run removes ``root`` in any case)."""
-    folder = Path(root) / f"worker-{os.getpid()}"
-    folder.mkdir(parents=True, exist_ok=True)
-    _point_temp_at(str(folder))
-    atexit.register(shutil.rmtree, folder, True)
-    return folder
+    return _own_temp_folder(Path(root) / f"worker-{os.getpid()}")
 
 
 def enter_process_scratch() -> Path:
@@ -66,8 +62,12 @@ def enter_process_scratch() -> Path:
     current = Path(tempfile.gettempdir())
     if _RUN.match(current.name):
         return current
-    folder = current / f"{PREFIX}{owner_tag()}"
-    folder.mkdir(exist_ok=True)
+    return _own_temp_folder(current / f"{PREFIX}{owner_tag()}")
+
+
+def _own_temp_folder(folder: Path) -> Path:
+    """``folder``, created, as this process's temp folder until it exits, which removes it."""
+    folder.mkdir(parents=True, exist_ok=True)
     _point_temp_at(str(folder))
     atexit.register(shutil.rmtree, folder, True)
     return folder

@@ -63,11 +63,15 @@ def _id_and_offset_rows(text: str) -> np.ndarray | None:
     return rows if rows.shape == (len(lines), 4) else None
 
 
+_SWAPPED_OUT = []
+"""Anny's own ``load_blend_shape`` while :func:`faster_blend_shapes` has swapped it out."""
+
+
 def _anny_loader():
-    """Anny's own ``load_blend_shape`` (kept while it is swapped out)."""
+    """Anny's own ``load_blend_shape``, swapped out or not."""
     from anny.models import full_model
 
-    return getattr(full_model, "_bedlamcc_original_load_blend_shape", full_model.load_blend_shape)
+    return _SWAPPED_OUT[-1] if _SWAPPED_OUT else full_model.load_blend_shape
 
 
 def source_sha256(function) -> str | None:
@@ -88,10 +92,10 @@ def faster_blend_shapes() -> Iterator[bool]:
     if source_sha256(original) != CHECKED_SOURCE_SHA256:
         yield False
         return
-    full_model._bedlamcc_original_load_blend_shape = original
+    _SWAPPED_OUT.append(original)
     full_model.load_blend_shape = load_blend_shape
     try:
         yield True
     finally:
         full_model.load_blend_shape = original
-        del full_model._bedlamcc_original_load_blend_shape
+        _SWAPPED_OUT.pop()
