@@ -67,7 +67,8 @@ class Stalling:
         if self.written >= 1 << 16:
             self.handle.flush()
             os.fsync(self.handle.fileno())
-            mark.write_text(self.handle.name)
+            Path(f"{mark}.part").write_text(self.handle.name)
+            os.replace(f"{mark}.part", mark)  # whole when it appears: the test reads it at once
             time.sleep(600)
         return count
 
