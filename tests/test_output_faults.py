@@ -126,12 +126,13 @@ def test_a_second_run_on_a_folder_being_written_is_refused_and_a_killed_holder_i
                              env=dict(os.environ, OMP_NUM_THREADS="1"), stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
     entry = out / FOLDER / f"{HOST}-{first.pid}.json"
+    config = out / "dataset.yaml"  # written just after the entry: wait for both
     deadline = time.monotonic() + 240
-    while not entry.exists() and time.monotonic() < deadline and first.poll() is None:
+    while not (entry.exists() and config.exists()) and time.monotonic() < deadline and first.poll() is None:
         time.sleep(0.2)
     try:
-        assert entry.exists(), "the first run never registered"
-        stored = (out / "dataset.yaml").read_bytes()
+        assert entry.exists() and config.exists(), "the first run never registered and wrote its config"
+        stored = config.read_bytes()
         code, captured = run_cli(capsys, generate_argv(out, 200))
         assert code == 2 and len(captured.err.strip().splitlines()) == 1
         assert f"the same shards, by pid {first.pid} on {HOST} (shards 0:100" in captured.err
