@@ -510,14 +510,17 @@ def test_export_mesh_roundtrip(tmp_path, smplx_model):
         export_mesh(tmp_path / "body.stl", mesh.vertices, smplx_model.faces)
 
 
-@pytest.mark.skipif(__import__("ctypes.util").util.find_library("cuda") is not None,
-                    reason="a CUDA driver is present: Warp has nothing to warn about")
-def test_no_warp_banner_without_a_gpu():
-    """Anny starts NVIDIA Warp, whose native code prints a CUDA-driver warning on a CPU-only
-    machine at every start; the body model keeps it (and Warp's info banner) quiet."""
+def test_the_body_model_never_imports_warp_and_prints_nothing_of_it():
+    """Anny's default skinning is an NVIDIA Warp kernel: importing Warp costs 0.5-0.7 s at every
+    process start, compiling the kernel 3.7 s on a fresh machine, and on a CPU-only machine its
+    native code prints a CUDA-driver warning. The body model skins with Anny's torch LBS, so a
+    posed mesh neither imports Warp nor prints anything of it."""
     import subprocess
     import sys
 
-    code = "from bedlamcc.bodies import BodyConfig, make_body_model; make_body_model(BodyConfig())"
+    code = ("import sys, numpy as np; from bedlamcc.bodies import BodyConfig, make_body_model; "
+            "m = make_body_model(BodyConfig()); m.mesh(m.sample_body(np.random.default_rng(0))); "
+            "print(sorted(n for n in sys.modules if n.split('.')[0] == 'warp'))")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]", result.stdout[-2000:]
     assert "Warp" not in result.stderr + result.stdout, result.stderr[-2000:]

@@ -25,7 +25,6 @@ metacarpal bones being the hand parts; a vertex takes the part of its largest-we
 from __future__ import annotations
 
 import contextlib
-import ctypes.util
 import functools
 
 import numpy as np
@@ -34,7 +33,6 @@ import torch
 
 from bedlamcc.bodies.base import JOINT_NAMES, JOINT_PARENTS, PART_NAMES, SMPLX_TO_BODY, BodyModel
 from bedlamcc.config.body import AnnyConfig
-from bedlamcc.quiet import silenced
 
 _TOES = ("toe1-1", "toe2-1", "toe3-1", "toe4-1", "toe5-1")
 
@@ -61,37 +59,25 @@ _ARM_SEGMENTS = {
 }
 
 
-def quiet_warp() -> None:
-    """Keep NVIDIA Warp (which Anny initialises on import) quiet: its six-line "Warp ...
-    initialized" banner and "Module ... load on device" lines are info-level logs, and on a
-    machine without the CUDA driver its native code prints "Warp CUDA warning: Could not find
-    or load the NVIDIA CUDA driver" on stderr at every start. Must run before ``anny`` is
-    imported; Warp's other warnings and errors still show, and with a driver nothing is hidden."""
-    try:
-        import warp
-    except ImportError:
-        return
-    warp.config.quiet = True  # Warp < 1.10
-    if hasattr(warp, "LOG_WARNING"):  # Warp >= 1.10 replaced ``quiet`` by a log level
-        warp.config.log_level = warp.LOG_WARNING
-    if ctypes.util.find_library("cuda") is None:  # no driver: the CPU is meant, say nothing
-        with silenced(2):
-            warp.init()
-
-
 @functools.lru_cache(maxsize=1)
 def load_anny() -> torch.nn.Module:
     """The Anny model (default rig and triangulated topology), float32, built once per
     process. The first construction on a machine builds Anny's cache (~800 MB) under
     ``ANNY_CACHE_DIR`` (default ~/.cache/anny; bedlamcc.bodies.anny_cache makes that seconds
-    rather than ~100 s); later ones load it in under a second."""
-    quiet_warp()
+    rather than ~100 s); later ones load it in under a second.
+
+    Skinning is Anny's dense linear blend skinning in torch (``"lbs"``), not its default NVIDIA
+    Warp kernel: the same vertices to 2.4e-7 m and as fast for one mesh (10 ms), 7 % slower for
+    a training batch (64 bodies, 1,024 vertices, forward and backward: 75 against 70 ms), but a
+    process no longer imports Warp (0.5-0.7 s at every start of a render worker or CLI),
+    compiles its kernel on a fresh machine (3.7 s) or prints Warp's banner and its CUDA-driver
+    warning."""
     import anny
 
     from bedlamcc.bodies.anny_cache import faster_blend_shapes
 
     with faster_blend_shapes():  # only a first use builds blend shapes: in seconds, not ~100 s
-        return anny.Anny(pose_parameterization="local-ref").to(torch.float32).eval()
+        return anny.Anny(pose_parameterization="local-ref", skinning_method="lbs").to(torch.float32).eval()
 
 
 def _bone_parts(labels: list[str], parents: list[int]) -> np.ndarray:
@@ -117,7 +103,7 @@ def _min_rotation(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 
 PER_VERTEX_TABLES = (("template_vertices", 0), ("blendshapes", 1), ("vertex_bone_weights", 0),
-                     ("vertex_bone_indices", 0))
+                     ("vertex_bone_indices", 0), ("dense_vertex_bone_weights", 0))
 """Anny's per-vertex buffers and their vertex axis: what a vertex subset cuts."""
 
 
