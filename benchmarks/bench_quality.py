@@ -279,29 +279,65 @@ def sweep(renderer: SampleRenderer, indices: list[int], refs: dict, settings: li
     return rows, kept
 
 
-def fixed_costs(resolution: int, render: dict, count: int = 2) -> dict:
+def one_hdri_samples(renderer: "SampleRenderer", count: int) -> tuple[list[int], int]:
+    """The first ``count`` sample indices under sample 0's HDRI (consecutive samples of a shard
+    as ``generate`` renders them: ``render_order`` groups a shard's samples by HDRI), and the
+    first sample under another HDRI."""
+    from bedlamcc.render.shard_job import sample_spec
+
+    hdri = [sample_spec(renderer.cfg, i, renderer.state).lighting["hdri"] for i in range(40 * count)]
+    group = [i for i, name in enumerate(hdri) if name == hdri[0]][:count]
+    if len(group) < count or len(set(hdri)) < 2:
+        raise RuntimeError(f"fewer than {count} samples under one HDRI among the first {len(hdri)}")
+    return group, next(i for i, name in enumerate(hdri) if name != hdri[0])
+
+
+def hdri_switches_per_sample(cfg, hdris: int) -> float:
+    """Importance-map builds per sample of a shard grouped by HDRI: each HDRI drawn in a shard
+    builds its map once, and a shard of n samples drawn uniformly from K HDRIs draws
+    K (1 - (1 - 1/K)^n) of them on average. None with ``render.hdri_rotation: hdri``, where
+    every sample turns the HDRI and so rebuilds its map in the timed renders themselves."""
+    n = cfg.shard_size
+    return hdris * (1 - (1 - 1 / hdris) ** n) / n if cfg.render.hdri_rotation == "scene" else 0.0
+
+
+def fixed_costs(resolution: int, render: dict, count: int = 6) -> dict:
     """Seconds per sample outside Cycles' render call, Cycles' own fixed part and its time at
-    ``render``, and their shares of a sample's wall time, over ``count`` samples, after one
-    warm-up render of each (which builds the HDRI's importance map, as a worker does once per
-    HDRI and process). Outside Cycles: placing, reading the EXR Cycles wrote back into
-    images, labels and encoding.
+    ``render``, and their shares of a sample's wall time, rendering ``count`` samples of one
+    HDRI in turn as a shard does (each render follows another sample's, so the body, camera,
+    appearance and sun are synced every time), each setting after an untimed render (which
+    absorbs the change of setting). Outside Cycles: placing, reading the EXR Cycles wrote back
+    into images, labels and encoding.
 
     Cycles' fixed part (scene sync, mesh upload and BVH build, film and EXR write) is the
-    intercept of its time over samples per pixel, without denoising: t(1) - (t(4) - t(1)) / 3.
-    Its time at 1 spp, which also traces one sample, is kept as an upper bound."""
+    intercept of its time over samples per pixel, without denoising: t(1) - (t(4) - t(1)) / 3,
+    plus the HDRI's importance map (the extra time of a 1-spp render after a change of HDRI)
+    times the maps a shard builds per sample (``hdri_switches_per_sample``). Its time at 1
+    spp, which also traces one sample, is kept as an upper bound."""
     from bedlamcc.annotate import make_labels
     from bedlamcc.shards import encode_sample
 
     renderer = SampleRenderer(paper_config(resolution, render.get("world_map_resolution", DEFAULT_WORLD_MAP)))
-    for index in range(count):  # a worker builds each HDRI's map once in its life: not per sample
-        renderer.render(index, {"samples": 1, "denoise": False})
-    outside, one_spp, four_spp, full = [], [], [], []
-    for index in range(count):
+    group, other = one_hdri_samples(renderer, count + 1)
+    one_spp, four_spp = {"samples": 1, "denoise": False}, {"samples": 4, "denoise": False}
+
+    def timed(setting: dict) -> list[float]:
+        renderer.render(group[-1], setting)  # untimed: the change of setting
+        return [renderer.render(index, setting)[1] for index in group[:count]]
+
+    ones, four = timed(one_spp), float(np.mean(timed(four_spp)))
+    after_switch = []
+    for _ in range(2):  # sample group[0] again, now after a sample of another HDRI
+        renderer.render(other, one_spp)
+        after_switch.append(renderer.render(group[0], one_spp)[1])
+    switch, one = float(np.median(after_switch)) - ones[0], float(np.mean(ones))
+    renderer.render(group[-1], render)
+    outside, full = [], []
+    for index in group[:count]:
+        renderer.placed.pop(index, None)  # timed anew: a worker places each sample once
         start = time.perf_counter()
         spec, mesh, pose = renderer.place(index)
         placing = time.perf_counter() - start
-        one_spp.append(renderer.render(index, {"samples": 1, "denoise": False})[1])
-        four_spp.append(renderer.render(index, {"samples": 4, "denoise": False})[1])
         start = time.perf_counter()
         images, seconds = renderer.render(index, render)
         reading = time.perf_counter() - start - seconds
@@ -310,12 +346,13 @@ def fixed_costs(resolution: int, render: dict, count: int = 2) -> dict:
         encode_sample(images.rgb, images.depth, images.seg, labels)
         outside.append(placing + reading + time.perf_counter() - start)
         full.append(seconds)
-    out, one, four, cycles = (float(np.mean(v)) for v in (outside, one_spp, four_spp, full))
-    fixed = max(0.0, one - (four - one) / 3)
+    maps = max(0.0, switch) * hdri_switches_per_sample(renderer.cfg, len(renderer.state["hdris"]))
+    out, cycles = float(np.mean(outside)), float(np.mean(full)) + maps
+    fixed = max(0.0, one - (four - one) / 3) + maps
     wall = out + cycles
-    return {"resolution": resolution, "outside_cycles_s": out, "cycles_fixed_s": fixed,
-            "cycles_1spp_s": one, "cycles_s": cycles, "wall_s": wall, "outside_share": out / wall,
-            "fixed_share": (out + fixed) / wall, "fixed_share_upper": (out + one) / wall}
+    return {"resolution": resolution, "outside_cycles_s": out, "cycles_fixed_s": fixed, "hdri_map_s": switch,
+            "hdri_map_per_sample_s": maps, "cycles_1spp_s": one + maps, "cycles_s": cycles, "wall_s": wall,
+            "outside_share": out / wall, "fixed_share": (out + fixed) / wall, "fixed_share_upper": (out + one + maps) / wall}
 
 
 def generate_throughput(resolution: int, settings: dict[str, dict], samples: int) -> list[dict]:
