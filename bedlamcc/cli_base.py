@@ -38,8 +38,9 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
         default = action.default
-        if ("%(default)" in text or action.required or default is None or default is argparse.SUPPRESS
-                or default is False or default == []):
+        states_it = "%(default)" in text or "default:" in text
+        unset = default is None or default is argparse.SUPPRESS or default is False or default == []
+        if states_it or action.required or unset:
             return text
         return text + " (default: %(default)s)"
 

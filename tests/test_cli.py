@@ -167,6 +167,23 @@ def test_help_shows_defaults_presets_and_the_version(capsys):
     assert capsys.readouterr().out.startswith("blade ")
 
 
+def test_no_option_states_its_default_twice():
+    """Help that names its own default is left as written; the formatter adds one otherwise."""
+    import argparse
+
+    from bedlamcc.cli import build_parser as bedlamcc_parser
+    from bedlamcc.cli_base import HelpFormatter
+    from blade.cli import build_parser as blade_parser
+
+    for program, parser in (("bedlamcc", bedlamcc_parser()), ("blade", blade_parser())):
+        commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+        for name, command in commands.items():
+            formatter = HelpFormatter(name)
+            for action in command._actions:
+                shown = formatter._get_help_string(action)
+                assert shown.count("default:") <= 1, f"{program} {name} {action.option_strings}: {shown}"
+
+
 def test_console_scripts_answer_help():
     for module in ("bedlamcc.cli", "blade.cli"):
         result = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True)
