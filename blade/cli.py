@@ -117,19 +117,24 @@ def add_eval_keypoints_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", default=None, metavar="FILE",
                         help="a heatmap-network checkpoint (train-keypoints) to score (default: none)")
     parser.add_argument("--mediapipe", action="store_true", help="also score MediaPipe's landmarks")
+    parser.add_argument("--no-flip-test", dest="flip_test", action="store_false",
+                        help="score the heatmap network on the crop alone, without averaging in its mirror image")
     _add_data(parser)
     _add_split(parser)
     _add_limit(parser, "evaluate")
     parser.add_argument("--out", required=True, metavar="DIR", help="report folder")
 
 
-def joint_sources(checkpoint: str | None, mediapipe: bool) -> dict:
-    """Named 2D sources (``joints_from`` callables) of ``eval-keypoints``."""
+def joint_sources(checkpoint: str | None, mediapipe: bool, flip_test: bool = True) -> dict:
+    """Named 2D sources (``joints_from`` callables) of ``eval-keypoints``; ``flip_test`` False
+    scores the heatmap network without its flip test (the detector's default otherwise)."""
     from blade.wild.landmarks import joint_source
 
     sources = {}
     if checkpoint:
-        sources["heatmap network"] = joint_source(checkpoint, "--checkpoint")
+        options = {} if flip_test else {"flip_test": False}
+        name = "heatmap network" + ("" if flip_test else ", no flip test")
+        sources[name] = joint_source(checkpoint, "--checkpoint", **options)
     if mediapipe:
         sources["MediaPipe"] = joint_source("mediapipe")
     return sources
@@ -141,7 +146,7 @@ def run_eval_keypoints(args: argparse.Namespace) -> int:
     from blade.keypoints.evaluate import eval_sources, markdown
     from blade.report import ReportWriter
 
-    sources = joint_sources(args.checkpoint, args.mediapipe)
+    sources = joint_sources(args.checkpoint, args.mediapipe, args.flip_test)
     if not sources:
         raise ConfigError("give --checkpoint FILE, --mediapipe or both: there is nothing to score")
     report = eval_sources(sources, ShardSource(args.data), args.split, args.limit)

@@ -42,6 +42,30 @@ def test_mirroring_swaps_left_and_right_joints_only():
             assert twin == name
 
 
+def test_the_flip_test_mirrors_back_and_swaps_left_and_right():
+    """A network that answers a mirrored crop exactly as mirroring its answer would (the joints
+    mirrored, left and right swapped): the flip test returns its plain answer unchanged, and
+    halves it for a network that sees nothing in the mirror image."""
+    from blade.keypoints.detector import KeypointDetector
+    from blade.models.default import default_checkpoint
+
+    crop = torch.rand(1, 3, 32, 32)
+    joints = np.random.default_rng(1).uniform(2, 30, (22, 2))
+    answer = gaussian_heatmaps(joints, np.ones(22, bool), size=32, stride=4, sigma=1.0)[None]
+    mirrored = torch.flip(answer, dims=[-1])[:, FLIP_PERMUTATION]
+
+    def equivariant(x):
+        return answer if torch.equal(x, crop) else mirrored
+
+    detector = KeypointDetector(default_checkpoint("keypoints"), flip_test=True)
+    detector.model = equivariant
+    assert torch.allclose(detector.heatmaps(crop), answer)
+    detector.model = lambda x: answer if torch.equal(x, crop) else torch.zeros_like(answer)
+    assert torch.allclose(detector.heatmaps(crop), answer / 2)
+    detector.flip_test = False
+    assert torch.equal(detector.heatmaps(crop), answer)
+
+
 def test_train_and_score_the_heatmap_network(tiny_dataset, tmp_path, capsys):
     run = tmp_path / "kp"
     assert blade_main(["train-keypoints", "--config", "keypoints-tiny", "--data", str(tiny_dataset),
@@ -51,8 +75,12 @@ def test_train_and_score_the_heatmap_network(tiny_dataset, tmp_path, capsys):
     assert blade_main(["eval-keypoints", "--checkpoint", str(checkpoint), "--data", str(tiny_dataset),
                        "--split", "train", "--out", str(out)]) == 0
     report = json.loads((out / "keypoints_eval.json").read_text())
-    row = report["rows"]["heatmap network"]["all"]
+    row = report["rows"]["heatmap network"]["all"]  # the flip test is on by default
     assert row["n"] == report["num_samples"] > 0 and 0 <= row["PCK@10"] <= 100
+    assert blade_main(["eval-keypoints", "--checkpoint", str(checkpoint), "--no-flip-test", "--data",
+                       str(tiny_dataset), "--split", "train", "--out", str(out)]) == 0
+    report = json.loads((out / "keypoints_eval.json").read_text())
+    assert list(report["rows"]) == ["heatmap network, no flip test"]
     capsys.readouterr()
     assert blade_main(["eval-keypoints", "--data", str(tiny_dataset), "--out", str(out)]) == 2
     assert "nothing to score" in capsys.readouterr().err

@@ -44,16 +44,17 @@ def best_combine_weight(tz_image: np.ndarray, tz_joints: np.ndarray, tz_gt: np.n
 
 
 def collect(source: ShardSource, split: str, *, image_tz: str | None, joints_tz_path: str | None,
-            joints: str, lifter: str | None, limit: int | None) -> dict[str, np.ndarray]:
+            joints: str, lifter: str | None, limit: int | None, joints_from=None) -> dict[str, np.ndarray]:
     """Per sample: ``key``, ``tz_gt``, ``f_gt`` and each source's Tz (and the lifter's 3D
-    joints' PnP cameras) as arrays; NaN where a source gives none."""
+    joints' PnP cameras) as arrays; NaN where a source gives none. The 2D joints are
+    ``joints_from(sample)`` if given, else those of the source named ``joints``."""
     image = tz_resolver(image_tz) if image_tz else None
     tz_net = load_tz_joints(joints_tz_path) if joints_tz_path else None
     lift = load_lifter_model(lifter) if lifter else None
     if lift is not None and lift.cfg.stage != "base":
         raise ConfigError(f"--lifter {lifter}: a {lift.cfg.stage!r} lifter; the PnP rows need a base lifter "
                           f"(stage base: its 3D joints do not depend on a Tz)")
-    joints_from = joint_source(joints)
+    joints_from = joints_from or joint_source(joints)
     columns: dict[str, list] = {k: [] for k in ("key", "tz_gt", "f_gt", "image", "joints", "pnp_uv", "pnp_valid",
                                                 "pnp_joints", "principal_point")}
     total = source.count(split) if limit is None else min(limit, source.count(split))
@@ -108,14 +109,16 @@ def band_table(tz: np.ndarray, tz_gt: np.ndarray, f: np.ndarray | None, f_gt: np
 def eval_depth(data_dir: str | Path, split: str = "test", out_dir: str | Path | None = None, *,
                image_tz: str | None = None, joints_tz_path: str | None = None, joints: str = "gt",
                lifter: str | None = None, combine: float | None = None, train_data: str | Path | None = None,
-               limit: int | None = None) -> dict:
+               limit: int | None = None, joints_from=None) -> dict:
     """The rows of the module docstring; ``combine`` None picks the weight on these samples
-    (say so: only on a validation split). Returns the report (written when ``out_dir``)."""
+    (say so: only on a validation split). ``joints_from(sample) -> (uv, valid)`` overrides the
+    2D source named by ``joints`` (which still names it in the report). Returns the report
+    (written when ``out_dir``)."""
     if image_tz is None and joints_tz_path is None and lifter is None:
         raise ConfigError("eval-tz depth rows need at least one of --checkpoint, --joints-tz, --lifter")
     source = ShardSource(data_dir)
     c = collect(source, split, image_tz=image_tz, joints_tz_path=joints_tz_path, joints=joints, lifter=lifter,
-                limit=limit)
+                limit=limit, joints_from=joints_from)
     tz_gt, f_gt = np.array(c["tz_gt"]), np.array(c["f_gt"])
     train_tz = split_tz_values(ShardSource(train_data) if train_data else source, "train")
     if train_tz.size == 0:

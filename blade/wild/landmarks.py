@@ -70,10 +70,11 @@ def label_joints(sample: dict) -> tuple[np.ndarray, np.ndarray]:
 JOINT_SOURCES = "gt | mediapipe | a heatmap-network checkpoint"
 
 
-def joint_source(spec: str, option: str = "--joints"):
+def joint_source(spec: str, option: str = "--joints", **detector_options):
     """``joints_from(sample) -> (uv, valid)`` named by ``spec``: ``gt`` (:func:`label_joints`),
     ``mediapipe`` (:class:`MediaPipeJoints`) or the path of a heatmap-network checkpoint
-    (:class:`blade.keypoints.detector.KeypointDetector`, on the sample's mask); ConfigError otherwise."""
+    (:class:`blade.keypoints.detector.KeypointDetector`, on the sample's mask, given
+    ``detector_options``); ConfigError otherwise."""
     from pathlib import Path
 
     from bedlamcc.errors import ConfigError
@@ -86,4 +87,4 @@ def joint_source(spec: str, option: str = "--joints"):
         raise ConfigError(f"{option} {spec!r}: use {JOINT_SOURCES} file")
     from blade.keypoints.detector import KeypointDetector
 
-    return KeypointDetector(spec)
+    return KeypointDetector(spec, **detector_options)
