@@ -43,16 +43,16 @@ def _terminate_as_interrupt(signum, frame):
 
 
 def cmd_generate(args) -> int:
+    from bedlamcc.generation import generate, parse_shard_range, parse_slice, slice_of
+    from bedlamcc.shards import plan_shards
+
     signal.signal(signal.SIGTERM, _terminate_as_interrupt)  # e.g. a SLURM job's end: as Ctrl-C
     overrides = list(args.overrides)
     if args.num_samples is not None:
         overrides.append(f"num_samples={args.num_samples}")
     cfg = load_config(args.config, overrides)
-    if args.dry_run:  # before the generation modules' imports: the dry run's goal is seconds
+    if args.dry_run:
         return dry_run(cfg, Path(args.out), args.workers, args.measure)
-    from bedlamcc.generation import generate, parse_shard_range, parse_slice, slice_of
-    from bedlamcc.shards import plan_shards
-
     shard_range = parse_shard_range(args.shard_range)
     if args.slice:
         index, count = parse_slice(args.slice)

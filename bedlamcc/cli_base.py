@@ -39,7 +39,8 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         text = action.help or ""
         default = action.default
         states_it = "%(default)" in text or "default:" in text
-        unset = default is None or default is argparse.SUPPRESS or default is False or default == []
+        flag = isinstance(action, (argparse._StoreTrueAction, argparse._StoreFalseAction))  # its name says it
+        unset = flag or default is None or default is argparse.SUPPRESS or default is False or default == []
         if states_it or action.required or unset:
             return text
         return text + " (default: %(default)s)"

@@ -327,10 +327,11 @@ def fixed_costs(resolution: int, render: dict, count: int = 6) -> dict:
 
     ones, four = timed(one_spp), float(np.mean(timed(four_spp)))
     after_switch = []
-    for _ in range(2):  # sample group[0] again, now after a sample of another HDRI
-        renderer.render(other, one_spp)
+    for _ in range(2):  # sample group[0] again, now after a sample of another HDRI: the pair
+        renderer.render(other, one_spp)  # differs by the map's build alone (same sample, same spp)
         after_switch.append(renderer.render(group[0], one_spp)[1])
     switch, one = float(np.median(after_switch)) - ones[0], float(np.mean(ones))
+    switches = hdri_switches_per_sample(renderer.cfg, len(renderer.state["hdris"]))
     renderer.render(group[-1], render)
     outside, full = [], []
     for index in group[:count]:
@@ -346,11 +347,12 @@ def fixed_costs(resolution: int, render: dict, count: int = 6) -> dict:
         encode_sample(images.rgb, images.depth, images.seg, labels)
         outside.append(placing + reading + time.perf_counter() - start)
         full.append(seconds)
-    maps = max(0.0, switch) * hdri_switches_per_sample(renderer.cfg, len(renderer.state["hdris"]))
+    maps = max(0.0, switch) * switches
     out, cycles = float(np.mean(outside)), float(np.mean(full)) + maps
     fixed = max(0.0, one - (four - one) / 3) + maps
     wall = out + cycles
-    return {"resolution": resolution, "outside_cycles_s": out, "cycles_fixed_s": fixed, "hdri_map_s": switch,
+    return {"resolution": resolution, "outside_cycles_s": out, "cycles_fixed_s": fixed,
+            "hdri_map_s": switch if switches else None,  # mode hdri: every timed render built it
             "hdri_map_per_sample_s": maps, "cycles_1spp_s": one + maps, "cycles_s": cycles, "wall_s": wall,
             "outside_share": out / wall, "fixed_share": (out + fixed) / wall, "fixed_share_upper": (out + one + maps) / wall}
 

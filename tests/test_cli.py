@@ -168,7 +168,8 @@ def test_help_shows_defaults_presets_and_the_version(capsys):
 
 
 def test_no_option_states_its_default_twice():
-    """Help that names its own default is left as written; the formatter adds one otherwise."""
+    """Help that names its own default is left as written; the formatter adds one otherwise, but
+    never to an on/off flag (--no-flip-test would read "(default: True)")."""
     import argparse
 
     from bedlamcc.cli import build_parser as bedlamcc_parser
@@ -182,6 +183,8 @@ def test_no_option_states_its_default_twice():
             for action in command._actions:
                 shown = formatter._get_help_string(action)
                 assert shown.count("default:") <= 1, f"{program} {name} {action.option_strings}: {shown}"
+                if isinstance(action, (argparse._StoreTrueAction, argparse._StoreFalseAction)):
+                    assert "(default:" not in shown, f"{program} {name} {action.option_strings}: {shown}"
 
 
 def test_console_scripts_answer_help():

@@ -193,13 +193,6 @@ def run_generate(out, tmp, *args, **popen):
     return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
 
 
-def our_lines(stderr: str) -> list[str]:
-    """stderr without the third-party Warp notices Anny prints on machines without CUDA."""
-    return [line for line in stderr.splitlines() if not line.startswith("Warp ")]
-
-
-@pytest.mark.render
-@requires_bpy
 def _interactive_sigint() -> None:
     """In the child before exec: SIGINT unblocked and at its default, as a terminal's Ctrl-C
     finds a command. A test process may hold SIGINT blocked or ignored (earlier tests' Ray or
@@ -248,7 +241,7 @@ def test_ctrl_c_is_one_line_cleans_up_and_resumes(tmp_path, dead_pid):
         out, tmp, stale, process, err = interrupted_run(tmp_path / str(count), dead_pid, count)
         if process.returncode != 0:
             break
-    lines = our_lines(err)
+    lines = err.splitlines()
     assert process.returncode == 130 and "Traceback" not in err, err
     assert len(lines) == 1 and lines[0].startswith("bedlamcc generate: error: interrupted: "), err
     assert "shard(s) complete" in lines[0] and "run the same command again to resume" in lines[0]
@@ -287,7 +280,7 @@ def test_a_gpu_render_without_a_gpu_is_one_line(tmp_path):
     _, err = process.communicate(timeout=300)
     if process.returncode == 0:
         pytest.skip("this machine has a GPU Cycles can use")
-    lines = our_lines(err)
+    lines = err.splitlines()
     assert process.returncode == 2 and "Traceback" not in err, err
     assert lines == ["bedlamcc generate: error: render.device is 'gpu' but Cycles finds no GPU "
                      "(OptiX/CUDA/HIP/oneAPI/Metal)"], err

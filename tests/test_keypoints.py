@@ -52,16 +52,18 @@ def test_the_flip_test_mirrors_back_and_swaps_left_and_right():
     crop = torch.rand(1, 3, 32, 32)
     joints = np.random.default_rng(1).uniform(2, 30, (22, 2))
     answer = gaussian_heatmaps(joints, np.ones(22, bool), size=32, stride=4, sigma=1.0)[None]
-    mirrored = torch.flip(answer, dims=[-1])[:, FLIP_PERMUTATION]
+    # the mirror image's joints as training mirrors them (blade.keypoints.data): u -> S - 1 - u, swapped
+    mirror = np.stack([32 - 1 - joints[:, 0], joints[:, 1]], -1)[FLIP_PERMUTATION]
+    mirrored = gaussian_heatmaps(mirror, np.ones(22, bool), size=32, stride=4, sigma=1.0)[None]
 
     def equivariant(x):
         return answer if torch.equal(x, crop) else mirrored
 
     detector = KeypointDetector(default_checkpoint("keypoints"), flip_test=True)
     detector.model = equivariant
-    assert torch.allclose(detector.heatmaps(crop), answer)
+    assert torch.allclose(detector.heatmaps(crop), answer, atol=1e-6)
     detector.model = lambda x: answer if torch.equal(x, crop) else torch.zeros_like(answer)
-    assert torch.allclose(detector.heatmaps(crop), answer / 2)
+    assert torch.allclose(detector.heatmaps(crop), answer / 2, atol=1e-6)
     detector.flip_test = False
     assert torch.equal(detector.heatmaps(crop), answer)
 

@@ -104,7 +104,8 @@ def _min_rotation(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 PER_VERTEX_TABLES = (("template_vertices", 0), ("blendshapes", 1), ("vertex_bone_weights", 0),
                      ("vertex_bone_indices", 0), ("dense_vertex_bone_weights", 0))
-"""Anny's per-vertex buffers and their vertex axis: what a vertex subset cuts."""
+"""Anny's per-vertex buffers and their vertex axis: what a vertex subset cuts (those the
+instance has: the dense weight table exists where Anny's ``lbs`` is dense, as in 0.6.2)."""
 
 
 class AnnyBodyModel(BodyModel):
@@ -206,11 +207,11 @@ class AnnyBodyModel(BodyModel):
             yield
             return
         anny = self.anny
-        originals = {name: getattr(anny, name) for name, _ in PER_VERTEX_TABLES}
+        originals = {name: getattr(anny, name) for name, _ in PER_VERTEX_TABLES if hasattr(anny, name)}
         key = (vertex_index.data_ptr(), len(vertex_index), str(vertex_index.device))
         if self._subset_key != key:
             self._subset = {name: originals[name].index_select(axis, vertex_index.to(originals[name].device))
-                            for name, axis in PER_VERTEX_TABLES}
+                            for name, axis in PER_VERTEX_TABLES if name in originals}
             self._subset_key = key
         try:
             for name, table in self._subset.items():

@@ -20,6 +20,7 @@ from bedlamcc.errors import ConfigError, DatasetError
 from blade.camera.pnp import solve_focal_translation
 from blade.data.sources import ShardSource, split_tz_values
 from blade.metrics import band_masks
+from blade.pose.lift.data import JointsFrom
 from blade.pose.lift.depth import joints_tz, load_tz_joints
 from blade.pose.lift.inference import load_lifter_model
 from blade.report import ReportWriter, markdown_table
@@ -44,7 +45,8 @@ def best_combine_weight(tz_image: np.ndarray, tz_joints: np.ndarray, tz_gt: np.n
 
 
 def collect(source: ShardSource, split: str, *, image_tz: str | None, joints_tz_path: str | None,
-            joints: str, lifter: str | None, limit: int | None, joints_from=None) -> dict[str, np.ndarray]:
+            joints: str, lifter: str | None, limit: int | None,
+            joints_from: JointsFrom | None = None) -> dict[str, np.ndarray]:
     """Per sample: ``key``, ``tz_gt``, ``f_gt`` and each source's Tz (and the lifter's 3D
     joints' PnP cameras) as arrays; NaN where a source gives none. The 2D joints are
     ``joints_from(sample)`` if given, else those of the source named ``joints``."""
@@ -54,7 +56,7 @@ def collect(source: ShardSource, split: str, *, image_tz: str | None, joints_tz_
     if lift is not None and lift.cfg.stage != "base":
         raise ConfigError(f"--lifter {lifter}: a {lift.cfg.stage!r} lifter; the PnP rows need a base lifter "
                           f"(stage base: its 3D joints do not depend on a Tz)")
-    joints_from = joints_from or joint_source(joints)
+    joints_from = joints_from if joints_from is not None else joint_source(joints)
     columns: dict[str, list] = {k: [] for k in ("key", "tz_gt", "f_gt", "image", "joints", "pnp_uv", "pnp_valid",
                                                 "pnp_joints", "principal_point")}
     total = source.count(split) if limit is None else min(limit, source.count(split))
@@ -109,7 +111,7 @@ def band_table(tz: np.ndarray, tz_gt: np.ndarray, f: np.ndarray | None, f_gt: np
 def eval_depth(data_dir: str | Path, split: str = "test", out_dir: str | Path | None = None, *,
                image_tz: str | None = None, joints_tz_path: str | None = None, joints: str = "gt",
                lifter: str | None = None, combine: float | None = None, train_data: str | Path | None = None,
-               limit: int | None = None, joints_from=None) -> dict:
+               limit: int | None = None, joints_from: JointsFrom | None = None) -> dict:
     """The rows of the module docstring; ``combine`` None picks the weight on these samples
     (say so: only on a validation split). ``joints_from(sample) -> (uv, valid)`` overrides the
     2D source named by ``joints`` (which still names it in the report). Returns the report
