@@ -1,17 +1,46 @@
 #!/usr/bin/env bash
 # Every model of the 2D-joint route to F^pose, from scratch on CPU, resumable (run it again after
-# an interruption: each command continues its run folder):
-#   the heatmap network on DATA's renders; Tz from the joints' layout, the lifter's base and its
-#   Tz-conditioned control stage on bodies and cameras drawn from DATASET's samplers (no rendering).
+# an interruption: each command continues its run folder). Two lanes train at once, one thread
+# each (the models of one lane do not wait for the other's):
+#   renders: the heatmap network on DATA's renders, then Tz from the joints' layout;
+#   draws:   the lifter's base, then its Tz-conditioned control stage;
+# the drawn-body models (Tz from the joints, the lifter) train on bodies and cameras drawn from
+# DATASET's samplers (no rendering) and share one pool of bodies, RUNS/body_pool-DATASET.npz.
+# The draws lane writes its progress to RUNS/train-draws.log.
 # Usage: tools/train_2d_models.sh DATA RUNS [DATASET]    e.g. data/cpu-study runs cpu-study
 set -euo pipefail
 data=${1:?usage: tools/train_2d_models.sh DATA RUNS [DATASET]}
 runs=${2:?usage: tools/train_2d_models.sh DATA RUNS [DATASET]}
 dataset=${3:-cpu-study}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
-blade train-keypoints --config keypoints-cpu --data "$data" --out "$runs/keypoints"
-blade train-tz-joints --config tzjoints-cpu --set "data.dataset=$dataset" --out "$runs/tzjoints"
-blade train-lifter --config lifter-cpu --set "data.dataset=$dataset" --out "$runs/lifter-base"
-base=$(ls "$runs/lifter-base/checkpoints/"step_*.pt | tail -1)
-blade train-lifter --config lifter-cpu --set "data.dataset=$dataset" --out "$runs/lifter" \
-    --set stage=control --set "base_checkpoint=$base"
+pool="$runs/body_pool-$(basename "$dataset" .yaml).npz"
+draws_log="$runs/train-draws.log"
+
+renders_lane() {
+    blade train-keypoints --config keypoints-cpu --data "$data" --out "$runs/keypoints"
+    blade train-tz-joints --config tzjoints-cpu --set "data.dataset=$dataset" --set "data.pool_file=$pool" \
+        --out "$runs/tzjoints"
+}
+
+draws_lane() {
+    blade train-lifter --config lifter-cpu --set "data.dataset=$dataset" --set "data.pool_file=$pool" \
+        --out "$runs/lifter-base"
+    local base
+    base=$(ls "$runs/lifter-base/checkpoints/"step_*.pt | tail -1)
+    blade train-lifter --config lifter-cpu --set "data.dataset=$dataset" --set "data.pool_file=$pool" \
+        --out "$runs/lifter" --set stage=control --set "base_checkpoint=$base"
+}
+
+mkdir -p "$runs"
+trap 'kill $(jobs -p) 2>/dev/null || true' EXIT
+echo "training the lifter (base, then control) alongside; its progress: $draws_log"
+draws_lane >"$draws_log" 2>&1 &
+draws=$!
+renders_lane
+echo "heatmap network and joints' Tz done after $((SECONDS / 60)) min; waiting for the lifter"
+if ! wait "$draws"; then
+    echo "tools/train_2d_models.sh: the lifter lane failed; its log: $draws_log" >&2
+    exit 1
+fi
+trap - EXIT
+echo "all models trained in $((SECONDS / 60)) min: $runs/{keypoints,tzjoints,lifter-base,lifter}"

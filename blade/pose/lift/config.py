@@ -9,8 +9,10 @@ Presets in ``configs/train/``: ``lifter-cpu`` (both stages on two CPU cores) and
   :mod:`blade.tz.source`); drawn examples have no image for F^Tz to look at.
 - ``data``: ``dataset`` the generator config (preset name or YAML path) whose body and camera
   samplers draw the examples, ``pool_size`` the bodies drawn once per run (cameras are drawn
-  afresh for every example), ``pool_seed`` their seed, and ``noise`` the 2D corruption
-  (:class:`blade.pose.lift.joints2d.JointNoiseConfig`).
+  afresh for every example), ``pool_seed`` their seed, ``pool_file`` where the pool is kept
+  (default: ``body_pool.npz`` in the run folder; runs that name one file share one pool, which
+  each reads if it holds their pool and otherwise draws and writes), and ``noise`` the 2D
+  corruption (:class:`blade.pose.lift.joints2d.JointNoiseConfig`).
 - ``loss``: BLADE's weights (shape 1, pose 1, joints 5, vertices 5) and ``w_reproject``, an
   L1 between the predicted joints projected with the label camera and the clean 2D joints, both
   box-normalised (:mod:`blade.pose.lift.joints2d`), over the joints in the image.
@@ -65,6 +67,7 @@ class LiftDataConfig(LoopDataConfig):
     dataset: str = "paper"
     pool_size: int = Field(16384, gt=0)
     pool_seed: int = 1000
+    pool_file: str | None = None
     noise: JointNoiseConfig = Field(default_factory=JointNoiseConfig)
 
 

@@ -45,9 +45,10 @@ def train_tz_joints(config: str | Path | TzJointsTrainConfig | dict, out_dir: st
 
 def train_on_draws(task: LiftTask, cfg, out_dir: str | Path) -> TrainSummary:
     """Build (or read) the run's body pool for ``task`` (bound to a body model and a dataset
-    config) and train it on the loop."""
+    config; kept in ``data.pool_file``, else the run folder) and train it on the loop."""
     run_dir = ensure_folder(out_dir, "--out")
     index = task.vertex_index if task.vertex_index is not None else np.arange(len(task.body_model.vertex_part))
+    cache = Path(cfg.data.pool_file) if cfg.data.pool_file else run_dir / POOL_FILE
     task.pool = build_pool(task.dataset, task.body_model, cfg.data.pool_size, cfg.data.pool_seed, index,
-                           cache=run_dir / POOL_FILE)
+                           cache=ensure_folder(cache.parent, "data.pool_file's folder") / cache.name)
     return train(task, cfg, PoolSource(task.pool, cfg.data.train_split), run_dir)
