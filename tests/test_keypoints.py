@@ -1,14 +1,17 @@
 """The 2D-joint heatmap network: target heatmaps decode back to their joints, crops map back to
 the image, mirroring swaps left and right, and training and scoring run through the CLI."""
 import json
+from types import SimpleNamespace
 
 import numpy as np
+import pytest
 import torch
 
 from bedlamcc.skeleton import JOINT_NAMES
 from blade.cli import main as blade_main
 from blade.data.crops import CropBox
 from blade.keypoints.data import FLIP_PERMUTATION, crop_to_image, gaussian_heatmaps, image_to_crop
+from blade.keypoints.evaluate import TWIN_PAIRS, source_errors, summary
 from blade.keypoints.net import decode
 
 
@@ -66,6 +69,30 @@ def test_the_flip_test_mirrors_back_and_swaps_left_and_right():
     assert torch.allclose(detector.heatmaps(crop), answer / 2, atol=1e-6)
     detector.flip_test = False
     assert torch.equal(detector.heatmaps(crop), answer)
+
+
+def test_left_and_right_confused_count_per_twin_pair():
+    rng = np.random.default_rng(0)
+    truth = rng.uniform(10, 90, (22, 2))
+    for side, (low, high) in (("left_", (10, 30)), ("right_", (70, 90))):   # twins far apart
+        truth[[JOINT_NAMES.index(n) for n in JOINT_NAMES if n.startswith(side)], 0] = rng.uniform(low, high, 8)
+    seg = np.zeros((100, 100), np.uint8)
+    seg[10:90, 10:90] = 1
+    sample = {"labels": SimpleNamespace(joints_2d=truth, joints_in_image=np.ones(22, bool)), "seg": seg}
+    arms = truth.copy()
+    for joint in ("elbow", "wrist"):
+        left, right = JOINT_NAMES.index(f"left_{joint}"), JOINT_NAMES.index(f"right_{joint}")
+        arms[[left, right]] = truth[[right, left]]
+    given = {"exact": truth, "mirrored": truth[FLIP_PERMUTATION], "arms swapped": arms,
+             "near the truth": truth + 0.5}
+    shares = {name: summary(source_errors(lambda _, uv=uv: (uv, np.ones(22, bool)), [sample], name),
+                            np.ones(1, bool))["swapped"] for name, uv in given.items()}
+    assert shares == {"exact": 0.0, "mirrored": 100.0, "arms swapped": pytest.approx(100 * 2 / len(TWIN_PAIRS)),
+                      "near the truth": 0.0}
+    side_view = np.tile(truth.mean(0), (22, 1))   # every twin on its twin: nothing to swap
+    sample["labels"].joints_2d = side_view
+    errors = source_errors(lambda _: (side_view[FLIP_PERMUTATION], np.ones(22, bool)), [sample], "side")
+    assert summary(errors, np.ones(1, bool))["swapped"] is None
 
 
 def test_train_and_score_the_heatmap_network(tiny_dataset, tmp_path, capsys):
