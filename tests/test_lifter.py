@@ -153,6 +153,22 @@ def test_train_lifter_errors_are_one_line(tmp_path, capsys):
     assert "tail" in capsys.readouterr().err
 
 
+def test_runs_that_name_one_pool_file_draw_its_bodies_once(tmp_path, capsys):
+    pool = tmp_path / "pools" / "bodies.npz"
+    shared = ["--set", "steps=1", "--set", f"data.pool_file={pool}"]
+    assert blade_main(["train-lifter", "--config", "lifter-tiny", *shared, "--out", str(tmp_path / "base")]) == 0
+    assert "draw bodies" in capsys.readouterr().err and pool.is_file()
+    written = pool.stat().st_mtime_ns
+    base = tmp_path / "base" / "checkpoints" / "step_00000001.pt"
+    assert blade_main(["train-lifter", "--config", "lifter-tiny", *shared, "--out", str(tmp_path / "control"),
+                       "--set", "stage=control", "--set", f"base_checkpoint={base}"]) == 0
+    assert "draw bodies" not in capsys.readouterr().err and pool.stat().st_mtime_ns == written
+    assert not list(tmp_path.glob("*/body_pool.npz"))
+    # Tz from the joints keeps 1,024 vertices a body, the tiny lifter 256: another pool, drawn anew
+    assert blade_main(["train-tz-joints", "--config", "tzjoints-tiny", *shared, "--out", str(tmp_path / "tzj")]) == 0
+    assert "draw bodies" in capsys.readouterr().err and pool.stat().st_mtime_ns != written
+
+
 def test_eval_lifter_writes_the_table5_rows(tiny_models, tiny_dataset, tmp_path, capsys):
     out = tmp_path / "eval"
     assert blade_main(["eval-lifter", "--base", str(tiny_models["lifter_base"]), "--control", str(tiny_models["lifter"]),
