@@ -10,7 +10,15 @@ from blade.cli import main as blade_main
 from blade.pose.body_layer import BodyLayer, vertex_subset
 from blade.pose.lift.config import LiftModelConfig
 from blade.pose.lift.draws import build_pool, example_from_pool
-from blade.pose.lift.joints2d import LIMB_INDEX, SOURCE_JOINTS, JointNoiseConfig, corrupt, joint_box, lifter_input
+from blade.pose.lift.joints2d import (
+    LIMB_INDEX,
+    SOURCE_JOINTS,
+    TWIN_PAIRS,
+    JointNoiseConfig,
+    corrupt,
+    joint_box,
+    lifter_input,
+)
 from blade.pose.lift.net import BaseLifter, ControlLifter
 from blade.pose.losses import pose_losses
 from blade.wild.landmarks import MAPPED_JOINTS, landmarks_to_joints
@@ -51,6 +59,24 @@ def test_framing_keeps_the_joints_above_a_line_and_the_top_one_always():
         kept, cut = uv[valid, 1], uv[~valid, 1]
         assert valid[np.argmin(uv[:, 1])] and (cut.size == 0 or kept.max() < cut.min())
         assert valid.sum() >= 1
+
+
+def test_a_swap_exchanges_left_and_right_twins_and_nothing_else():
+    rng = np.random.default_rng(3)
+    uv, valid = rng.uniform(0, 100, (22, 2)), rng.random(22) < 0.8
+    swapped = JointNoiseConfig(jitter=0, drop=0, limb_drop=0, outlier=0, swap=1.0)
+    moved = 0
+    for _ in range(20):
+        out_uv, out_valid = corrupt(uv, valid, swapped, rng)
+        for left, right in TWIN_PAIRS:
+            pair = [left, right]
+            kept = np.array_equal(out_uv[pair], uv[pair]) and np.array_equal(out_valid[pair], valid[pair])
+            exchanged = np.array_equal(out_uv[pair], uv[pair[::-1]]) and np.array_equal(out_valid[pair], valid[pair[::-1]])
+            assert kept or exchanged
+            moved += exchanged and not kept
+        middle = np.setdiff1d(np.arange(22), TWIN_PAIRS)
+        assert np.array_equal(out_uv[middle], uv[middle]) and np.array_equal(out_valid[middle], valid[middle])
+    assert 0 < moved < 20 * len(TWIN_PAIRS)
 
 
 def test_mediapipe_landmarks_map_onto_the_source_joints():

@@ -16,7 +16,7 @@ from pydantic import Field
 
 from bedlamcc.config.base import Strict
 from bedlamcc.skeleton import JOINT_NAMES
-from blade.keypoints.joints import SOURCE_JOINTS  # noqa: F401  (re-exported)
+from blade.keypoints.joints import SOURCE_JOINTS, twin_pairs  # noqa: F401  (SOURCE_JOINTS re-exported)
 
 MIN_BOX_PX = 1.0
 """Smallest box side (px): one valid joint, or all on one point, still normalises."""
@@ -26,6 +26,8 @@ LIMBS: tuple[tuple[str, ...], ...] = tuple(
     for chain in (("elbow", "wrist"), ("knee", "ankle", "foot")))
 """Chains a detector loses together (an arm below the shoulder, a leg below the hip)."""
 LIMB_INDEX = [np.array([JOINT_NAMES.index(name) for name in limb]) for limb in LIMBS]
+TWIN_PAIRS = twin_pairs(JOINT_NAMES)
+"""(P, 2) indices in ``JOINT_NAMES`` of each left joint and its right twin."""
 
 
 class JointNoiseConfig(Strict):
@@ -36,10 +38,12 @@ class JointNoiseConfig(Strict):
     displaced by ``outlier_size`` x the box in a random direction (a joint found on the wrong
     limb); with probability ``frame``, a photographer's framing: the joints below a line drawn
     at U(0.25, 1) of the box's height from its top are dropped (a portrait cut at the chest or
-    the waist at any distance, where the generator's renders are cut only at close range).
-    Drawing each level per example mixes clean and badly detected inputs. The defaults follow
-    the heatmap network's errors on cpu-study-val (median 6 % of the box, 12 % of joints off by
-    more than 20 %, recall 82 %; ``docs/results/lifter.md``); ``frame`` is 0 unless set."""
+    the waist at any distance, where the generator's renders are cut only at close range); each
+    left/right twin pair of joints (:data:`TWIN_PAIRS`) exchanged with a probability drawn in
+    [0, ``swap``] (a detector confusing left and right). Drawing each level per example mixes
+    clean and badly detected inputs. The defaults follow the heatmap network's errors on
+    cpu-study-val (median 6 % of the box, 12 % of joints off by more than 20 %, recall 82 %;
+    ``docs/results/lifter.md``); ``frame`` and ``swap`` are 0 unless set."""
 
     jitter: float = Field(0.06, ge=0, le=0.5)
     drop: float = Field(0.25, ge=0, le=1)
@@ -47,6 +51,7 @@ class JointNoiseConfig(Strict):
     outlier: float = Field(0.2, ge=0, le=1)
     outlier_size: float = Field(0.3, ge=0, le=2)
     frame: float = Field(0.0, ge=0, le=1)
+    swap: float = Field(0.0, ge=0, le=1)
 
 
 def joint_box(uv: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -73,6 +78,10 @@ def corrupt(uv: np.ndarray, valid: np.ndarray, cfg: JointNoiseConfig, rng: np.ra
     outliers = rng.random(len(uv)) < rng.uniform(0.0, cfg.outlier)
     angle = rng.uniform(0.0, 2 * np.pi, len(uv))
     uv[outliers] += (cfg.outlier_size * size * np.stack([np.cos(angle), np.sin(angle)], -1))[outliers]
+    if cfg.swap > 0:
+        pairs = TWIN_PAIRS[rng.random(len(TWIN_PAIRS)) < rng.uniform(0.0, cfg.swap)]
+        uv[pairs] = uv[pairs[:, ::-1]]
+        valid[pairs] = valid[pairs[:, ::-1]]
     valid &= rng.random(len(uv)) >= rng.uniform(0.0, cfg.drop)
     if rng.random() < cfg.limb_drop:
         valid[LIMB_INDEX[int(rng.integers(len(LIMB_INDEX)))]] = False
