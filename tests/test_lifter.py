@@ -179,6 +179,17 @@ def test_train_lifter_errors_are_one_line(tmp_path, capsys):
     assert "tail" in capsys.readouterr().err
 
 
+def test_a_pool_file_that_is_no_pool_is_one_line_and_left_alone(tmp_path, capsys):
+    notes = tmp_path / "notes.npz"
+    notes.write_text("my notes, not a pool")
+    for pool, named in ((notes, "not a body pool"), (tmp_path, "a folder")):
+        assert blade_main(["train-lifter", "--config", "lifter-tiny", "--set", "steps=1", "--set",
+                           f"data.pool_file={pool}", "--out", str(tmp_path / "run")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert named in err and str(pool) in err and len(err.splitlines()) == 1
+    assert notes.read_text() == "my notes, not a pool"
+
+
 def test_runs_that_name_one_pool_file_draw_its_bodies_once(tmp_path, capsys):
     pool = tmp_path / "pools" / "bodies.npz"
     shared = ["--set", "steps=1", "--set", f"data.pool_file={pool}"]

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +28,7 @@ from tqdm import tqdm
 from bedlamcc.atomic import atomic_write_bytes
 from bedlamcc.bodies import BodyMesh
 from bedlamcc.config.dataset import DatasetConfig
+from bedlamcc.errors import ConfigError
 from bedlamcc.labels import SampleLabels
 from bedlamcc.sampling import rng_for
 from bedlamcc.spec import camera_draw_from, place_camera
@@ -65,13 +67,20 @@ class BodyPool:
 
     @classmethod
     def load(cls, path: Path, fingerprint: str) -> "BodyPool | None":
-        """The pool stored at ``path`` if it was built with ``fingerprint``, else None."""
+        """The pool stored at ``path`` if it was built with ``fingerprint``, else None;
+        ConfigError when ``path`` is a folder or a file that is not a pool (it is not overwritten)."""
+        if path.is_dir():
+            raise ConfigError(f"data.pool_file {path}: a folder; name a file (e.g. {path}/body_pool.npz)")
         if not path.is_file():
             return None
-        with np.load(path) as data:
-            if str(data["fingerprint"]) != fingerprint:
-                return None
-            return cls(**{name: data[name] for name in cls.__dataclass_fields__})
+        try:
+            with np.load(path) as data:
+                if str(data["fingerprint"]) != fingerprint:
+                    return None
+                return cls(**{name: data[name] for name in cls.__dataclass_fields__})
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as error:
+            raise ConfigError(f"{path}: not a body pool ({type(error).__name__}); remove it or give "
+                              "data.pool_file another path") from None
 
 
 def pool_fingerprint(cfg: DatasetConfig, size: int, seed: int, vertex_index: np.ndarray) -> str:
