@@ -169,15 +169,25 @@ def test_a_worker_killed_mid_shard_is_rendered_again_identically(cluster, tmp_pa
     assert_complete_and_identical(out, stdout, stderr, undisturbed)
 
 
+def start_with_a_shard_on_the_worker_node(cluster, tmp_path: Path, attempts: int = 3):
+    """(run, its output folder, (partial file, pid)) of a run seen rendering a shard on the worker
+    node. The head node may render both shards (its worker free again before the worker node's
+    has started, as on a loaded machine): such a run must succeed untouched, and another starts."""
+    raylet = cluster.worker.all_processes["raylet"][0].process.pid
+    for attempt in range(attempts):
+        out = tmp_path / f"data-{attempt}"
+        run = start_generate(cluster, out)
+        found = wait_for_shard_in_progress(run, out, on_node=raylet)
+        if found is not None:
+            return run, out, found
+        finish(run)  # the run ended with no shard on the worker node: it must have succeeded
+    pytest.fail(f"no shard was seen in progress on the worker node in {attempts} runs")
+
+
 @requires_bpy
 @pytest.mark.render
 def test_a_worker_node_lost_mid_shard_is_rendered_again_identically(cluster, tmp_path, undisturbed):
-    out = tmp_path / "data"
-    run = start_generate(cluster, out)
-    raylet = cluster.worker.all_processes["raylet"][0].process.pid
-    found = wait_for_shard_in_progress(run, out, on_node=raylet)
-    assert found is not None, "no shard was seen in progress on the worker node"
-    partial, pid = found
+    run, out, (partial, pid) = start_with_a_shard_on_the_worker_node(cluster, tmp_path)
     cluster.remove_node(cluster.worker, allow_graceful=False)  # SIGKILL of the node's processes
     wait_until_dead(pid)
     lost_mid_shard = partial.exists()
