@@ -12,7 +12,7 @@ Swapped: :func:`blade.keypoints.evaluate.swapped_share` over the samples of each
 With ``--train TRAIN`` (the dataset whose train split gives the mean body), also what each kind of
 the heatmap network's error costs the shipped lifter: its PA-MPJPE / MPJPE on those 2D joints as
 they are and with one kind of error corrected from the labels (:data:`FIXES`, oracles), and on
-the label joints (~3 min more).
+the label joints (~1 min more).
 """
 from __future__ import annotations
 
@@ -29,6 +29,7 @@ from blade.keypoints.detector import KeypointDetector
 from blade.keypoints.evaluate import samples_of, source_errors, swapped_share
 from blade.keypoints.joints import SOURCE_JOINTS
 from blade.models.default import DEFAULT_DIR
+from blade.pose.lift.data import per_sample
 from blade.pose.lift.evaluate import MEAN_BODY, eval_lifter
 from blade.pose.lift.joints2d import TWIN_PAIRS
 from blade.wild.landmarks import MediaPipeJoints
@@ -62,11 +63,11 @@ def corrected(joints_from: Callable, fixes: tuple[str, ...]) -> Callable:
         uv, valid = (np.array(a) for a in joints_from(sample))
         truth, in_image = sample["labels"].joints_2d, np.asarray(sample["labels"].joints_in_image, bool)
         if "swaps" in fixes:
-            for pair in TWIN_PAIRS:
-                twin = pair[::-1]
-                own = np.linalg.norm(uv[pair] - truth[pair], axis=1).sum()
-                if (valid[pair] & in_image[pair]).all() and np.linalg.norm(uv[pair] - truth[twin], axis=1).sum() < own:
-                    uv[pair] = uv[twin]
+            twins = TWIN_PAIRS[:, ::-1]
+            own = np.linalg.norm(uv[TWIN_PAIRS] - truth[TWIN_PAIRS], axis=2).sum(1)
+            crossed = np.linalg.norm(uv[TWIN_PAIRS] - truth[twins], axis=2).sum(1)
+            swapped = TWIN_PAIRS[(valid & in_image)[TWIN_PAIRS].all(1) & (crossed < own)]
+            uv[swapped] = uv[swapped[:, ::-1]]
         far = np.linalg.norm(uv - truth, axis=1) > OUTLIER * person_box(sample["seg"], 1.0).side
         put = valid & in_image & (("outliers" in fixes and far) | ("jitter" in fixes and ~far))
         if "missing" in fixes:
@@ -77,7 +78,7 @@ def corrected(joints_from: Callable, fixes: tuple[str, ...]) -> Callable:
     return fixed
 
 
-def lifter_rows(data: str, split: str, train: str, detector: KeypointDetector, out: Path) -> list[str]:
+def lifter_rows(data: str, split: str, train: str, detector: Callable, out: Path) -> list[str]:
     """One Markdown row per 2D source: the shipped lifter's base on the whole split."""
     rows = []
     sources = [(f"heatmap network, {name}", corrected(detector, fixes)) for name, fixes in FIXES]
@@ -96,7 +97,7 @@ def joint_recall(errors: dict[str, np.ndarray]) -> np.ndarray:
     return 100 * (errors["given"] & true).sum(0) / np.maximum(true.sum(0), 1)
 
 
-def swap_rows(samples: list[dict], split: str, detector: KeypointDetector) -> tuple[list[str], np.ndarray]:
+def swap_rows(samples: list[dict], split: str, detector: Callable) -> tuple[list[str], np.ndarray]:
     """The swapped-% table by facing, and the heatmap network's recall per source joint."""
     cosine = np.array([facing_cosine(s["labels"].joints_cam) for s in samples])
     groups = [(name, (cosine > low) & (cosine <= high)) for name, low, high in FACING]
@@ -120,7 +121,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/left-right"), help="the lifter's reports")
     args = parser.parse_args()
     samples = list(samples_of(ShardSource(args.data), args.split, None))
-    detector = KeypointDetector(args.keypoints)
+    detector = per_sample(KeypointDetector(args.keypoints))  # each image detected once for every table
     lines, recall = swap_rows(samples, args.split, detector)
     if args.train:
         lines += ["", *lifter_rows(args.data, args.split, args.train, detector, args.out)]
