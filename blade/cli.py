@@ -32,7 +32,13 @@ def _hidden_alias(parser: argparse.ArgumentParser, *flags: str, dest: str, **kwa
     parser.add_argument(*flags, dest=dest, default=argparse.SUPPRESS, help=argparse.SUPPRESS, **kwargs)
 
 
-def _add_data(parser: argparse.ArgumentParser) -> None:
+def _add_data(parser: argparse.ArgumentParser, several: bool = False) -> None:
+    if several:
+        parser.add_argument("--data", required=True, nargs="+", metavar="DIR",
+                            help="bedlamcc dataset folder(s) (manifest.json + shards; bedlamcc generate --out); "
+                                 "with several, the training samples of all of them")
+        _hidden_alias(parser, "--dataset", "--data-dir", dest="data", nargs="+")
+        return
     parser.add_argument("--data", required=True, metavar="DIR",
                         help="bedlamcc dataset folder (manifest.json + shards; bedlamcc generate --out)")
     _hidden_alias(parser, "--dataset", "--data-dir", dest="data")
@@ -65,7 +71,7 @@ def _add_train_args(parser: argparse.ArgumentParser, task: str) -> None:
     presets = [name for name in train_preset_names() if name.split("-", 1)[0] == task]
     parser.add_argument("--config", default=f"{task}-cpu", metavar="PRESET|YAML",
                         help=f"training preset ({', '.join(presets)}; in configs/train/) or a YAML file")
-    _add_data(parser)
+    _add_data(parser, several=True)
     parser.add_argument("--out", required=True, metavar="RUN",
                         help="run folder; a run holding checkpoints resumes from the newest")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",

@@ -75,8 +75,9 @@ def synthetic_body_sample(body_model, index: int, split: str = "train") -> dict:
     return synthetic_pose_sample(body_model, index, split)
 
 
-def write_fake_dataset(folder, splits=("train", "train", "test"), shards=2, per_shard=3):
-    """A dataset folder of fake samples (no Blender): shards, manifest.json, topology.npz.
+def write_fake_dataset(folder, splits=("train", "train", "test"), shards=2, per_shard=3, config=None):
+    """A dataset folder of fake samples (no Blender): shards, manifest.json (recording ``config``,
+    default ``{"name": "fake"}``), topology.npz.
 
     Sample i has split ``splits[i % len(splits)]``; returns the folder."""
     from pathlib import Path
@@ -92,7 +93,7 @@ def write_fake_dataset(folder, splits=("train", "train", "test"), shards=2, per_
             split = splits[index % len(splits)]
             writer.write(sample_key(index), fake_sample_files(index, split), split)
         records.append(writer.close(shard * per_shard))
-    write_manifest(folder, {"name": "fake"}, records, "test")
+    write_manifest(folder, config or {"name": "fake"}, records, "test")
     np.savez(folder / "topology.npz", faces=np.zeros((1, 3), np.int32), vertex_part=np.zeros(50, np.uint8))
     return folder
 

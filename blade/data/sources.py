@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Any, Iterable, Iterator, Protocol
+from typing import Any, Iterable, Iterator, Protocol, Sequence
 
 import numpy as np
 
@@ -40,16 +40,24 @@ class SampleSource(Protocol):
 class ShardSource:
     """Adapter to ``bedlamcc.shards``: units are shard paths, records raw webdataset-style dicts.
 
-    ``split_of`` / ``tz_of`` read only the label JSON, so records of other splits and records
-    skipped on resume are never image-decoded."""
+    ``data_dir`` is one dataset folder or several (their splits are pooled: train on the train
+    samples of all of them). ``split_of`` / ``tz_of`` read only the label JSON, so records of
+    other splits and records skipped on resume are never image-decoded."""
 
-    def __init__(self, data_dir: str | Path):
-        self.data_dir = Path(data_dir)
+    def __init__(self, data_dir: str | Path | Sequence[str | Path]):
+        folders = [data_dir] if isinstance(data_dir, (str, Path)) else list(data_dir)
+        self.data_dirs = [Path(folder) for folder in folders]
+        if not self.data_dirs:
+            raise ValueError("ShardSource needs at least one dataset folder")
+        self.data_dir = self.data_dirs[0]
+        self.manifests = [shards.load_manifest(folder) for folder in self.data_dirs]
         # fails early, naming the folder, if it is no dataset or not one blade can read
-        require_pinhole(shards.load_manifest(self.data_dir), self.data_dir)
+        for manifest, folder in zip(self.manifests, self.data_dirs):
+            require_pinhole(manifest, folder)
+        require_distinct(self.manifests, self.data_dirs)
 
     def units(self, split: str) -> list[Path]:
-        return shards.shard_paths(self.data_dir, split)
+        return [path for folder in self.data_dirs for path in shards.shard_paths(folder, split)]
 
     def records(self, unit: Path) -> Iterator[dict]:
         return shards.iter_raw_samples(unit)
@@ -64,8 +72,23 @@ class ShardSource:
         return shards.decode_sample(record)
 
     def count(self, split: str) -> int:
-        """Samples of ``split``, from the manifest."""
-        return int(shards.load_manifest(self.data_dir).get("splits", {}).get(split, 0))
+        """Samples of ``split`` in all the folders, from their manifests."""
+        return sum(int(manifest.get("splits", {}).get(split, 0)) for manifest in self.manifests)
+
+
+def require_distinct(manifests: list[dict], folders: list[Path]) -> None:
+    """Raise a one-line DatasetError when two folders hold the same dataset (same name and
+    seed: the same samples would be drawn twice as often as the others)."""
+    from bedlamcc.errors import DatasetError
+
+    seen: dict[tuple, Path] = {}
+    for manifest, folder in zip(manifests, folders):
+        config = manifest.get("config", {})
+        identity = (config.get("name"), config.get("seed"))
+        if identity in seen:
+            raise DatasetError(f"{folder}: the same dataset as {seen[identity]} (name {identity[0]!r}, "
+                               f"seed {identity[1]}); give each dataset once")
+        seen[identity] = folder
 
 
 class MemorySource:

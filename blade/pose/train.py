@@ -8,6 +8,7 @@ Run folder and resume rules: :mod:`blade.training.loop`.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -20,13 +21,30 @@ from blade.pose.task import PoseTask
 from blade.training.loop import TrainSummary, train
 
 
-def dataset_body_model(data_dir: str | Path):
-    """The body model a dataset was rendered with (from ``manifest.json``'s config)."""
-    manifest = shards.load_manifest(Path(data_dir))
-    body = manifest.get("config", {}).get("body")
-    if body is None:
-        raise DatasetError(f"{data_dir}/manifest.json records no body config")
-    return make_body_model(BodyConfig.model_validate(body))
+def dataset_body_model(data_dir: str | Path | Sequence[str | Path]):
+    """The body model a dataset was rendered with (from ``manifest.json``'s config); of several
+    folders, the one they all share (their pose samplers may differ; DatasetError if their body
+    models do)."""
+    folders = [Path(data_dir)] if isinstance(data_dir, (str, Path)) else [Path(f) for f in data_dir]
+    configs = []
+    for folder in folders:
+        body = shards.load_manifest(folder).get("config", {}).get("body")
+        if body is None:
+            raise DatasetError(f"{folder}/manifest.json records no body config")
+        configs.append(BodyConfig.model_validate(body))
+    for folder, cfg in zip(folders[1:], configs[1:]):
+        if body_model_key(cfg) != body_model_key(configs[0]):
+            raise DatasetError(f"{folder} was rendered with another body model than {folders[0]} "
+                               f"({body_model_key(cfg)} vs {body_model_key(configs[0])}): give datasets of one body model")
+    return make_body_model(configs[0])
+
+
+def body_model_key(cfg: BodyConfig) -> tuple:
+    """What makes two body configs one model to train on: the backend and, for SMPL-X, its model
+    file, gender and shape length (not the distributions that shapes and poses are drawn from)."""
+    if cfg.model == "smplx":
+        return cfg.model, str(cfg.smplx.model_path), cfg.smplx.gender, cfg.smplx.num_betas
+    return (cfg.model,)
 
 
 def shape_dim(body_model) -> int:
