@@ -2,7 +2,8 @@
 # Every model of the 2D-joint route to F^pose, from scratch on CPU, resumable (run it again after
 # an interruption: each command continues its run folder). Two lanes train at once, one thread
 # each (the models of one lane do not wait for the other's):
-#   renders: the heatmap network on DATA's renders, then Tz from the joints' layout;
+#   renders: the heatmap network on DATA's renders (DATA: a dataset folder, or several joined by
+#            commas, e.g. data/cpu-study,data/cpu-study-extra), then Tz from the joints' layout;
 #   draws:   the lifter's base, then its Tz-conditioned control stage;
 # the drawn-body models (Tz from the joints, the lifter) train on bodies and cameras drawn from
 # DATASET's samplers (no rendering) and share one pool of bodies, RUNS/body_pool-DATASET.npz.
@@ -12,12 +13,13 @@ set -euo pipefail
 data=${1:?usage: tools/train_2d_models.sh DATA RUNS [DATASET]}
 runs=${2:?usage: tools/train_2d_models.sh DATA RUNS [DATASET]}
 dataset=${3:-cpu-study}
+IFS=, read -ra data_dirs <<<"$data"
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 pool="$runs/body_pool-$(basename "$dataset" .yaml).npz"
 draws_log="$runs/train-draws.log"
 
 renders_lane() {
-    blade train-keypoints --config keypoints-cpu --data "$data" --out "$runs/keypoints"
+    blade train-keypoints --config keypoints-cpu --data "${data_dirs[@]}" --out "$runs/keypoints"
     blade train-tz-joints --config tzjoints-cpu --set "data.dataset=$dataset" --set "data.pool_file=$pool" \
         --out "$runs/tzjoints"
 }
