@@ -10,7 +10,7 @@ import torch
 from bedlamcc.skeleton import JOINT_NAMES
 from blade.cli import main as blade_main
 from blade.data.crops import CropBox
-from blade.keypoints.data import FLIP_PERMUTATION, crop_to_image, gaussian_heatmaps, image_to_crop
+from blade.keypoints.data import FLIP_PERMUTATION, crop_to_image, gaussian_heatmaps, image_to_crop, rotate_crop
 from blade.keypoints.evaluate import TWIN_PAIRS, source_errors, summary
 from blade.keypoints.net import decode
 
@@ -34,6 +34,27 @@ def test_crop_pixels_map_back_to_the_image():
     assert np.allclose(crop_to_image(image_to_crop(uv, box, 64), box, 64), uv)
     # the crop's first pixel centre is the image point x0 + side / (2 S) - 0.5
     assert np.allclose(crop_to_image(np.zeros((1, 2)), box, 64), [[-7 + 90 / 128 - 0.5, 12 + 90 / 128 - 0.5]])
+
+
+@pytest.mark.parametrize("degrees", [90.0, -30.0, 17.0])
+def test_a_rotated_crop_keeps_each_joint_on_its_dot(degrees):
+    """A 3 x 3 dot centred on each of three joints has its centroid on the joint (0.05 px) after
+    crop and joints turn together; counter-clockwise as seen in the image (y down)."""
+    size, joints = 48, np.array([[30.0, 20.0], [12.0, 31.0], [23.0, 23.0]])
+    image = torch.zeros(3, size, size)
+    for x, y in joints.astype(int):
+        image[:, y - 1:y + 2, x - 1:x + 2] = 1.0
+    rotated, turned = rotate_crop(image, joints, degrees)
+    ys, xs = np.mgrid[0:size, 0:size]
+    for x, y in turned:
+        weight = rotated[0].numpy() * ((xs - x) ** 2 + (ys - y) ** 2 < 16)
+        assert weight.sum() > 6  # the dot's mass (9) is kept, not cut
+        centroid = np.array([(weight * xs).sum(), (weight * ys).sum()]) / weight.sum()
+        assert np.abs(centroid - [x, y]).max() < 0.05, (degrees, centroid, x, y)
+    centre = (size - 1) / 2
+    right_of_centre = rotate_crop(image, np.array([[centre + 10, centre]]), degrees)[1][0]
+    a = np.radians(degrees)
+    assert np.allclose(right_of_centre, [centre + 10 * np.cos(a), centre - 10 * np.sin(a)])
 
 
 def test_mirroring_swaps_left_and_right_joints_only():

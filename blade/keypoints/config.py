@@ -4,8 +4,9 @@ Presets in ``configs/train/``: ``keypoints-cpu`` (two CPU cores, minutes) and ``
 (tests). ``model``: ``width`` the channels of the first stage (doubled per stage),
 ``crop_size`` the square person crop (px), ``stride`` heatmap pixels per crop pixel; ``data``:
 ``bbox_scale`` (crop side / the mask box's longer side), ``sigma`` the target Gaussian's
-standard deviation (heatmap px), ``crop_jitter`` and ``augment`` (training only; a mirrored
-crop swaps left and right joints). Units: pixels; lr per optimiser step.
+standard deviation (heatmap px), ``crop_jitter``, ``rotation`` and ``augment`` (training only; a
+mirrored crop swaps left and right joints; :class:`RotationConfig`). Units: pixels, degrees; lr
+per optimiser step.
 """
 from __future__ import annotations
 
@@ -37,10 +38,20 @@ class KeypointModelConfig(Strict):
         return self.crop_size // self.stride
 
 
+class RotationConfig(Strict):
+    """In-plane rotation of training crops about their centre: with probability ``probability``
+    by an angle drawn uniformly in [-``max_deg``, ``max_deg``] (degrees, counter-clockwise in the
+    image), the joints rotated with it; off (``max_deg`` 0) by default, which draws nothing."""
+
+    max_deg: float = Field(0.0, ge=0, le=180)
+    probability: float = Field(0.5, ge=0, le=1)
+
+
 class KeypointDataConfig(LoopDataConfig):
     bbox_scale: float = Field(1.25, ge=1.0)
     sigma: float = Field(1.5, gt=0)
     crop_jitter: CropJitterConfig = Field(default_factory=lambda: CropJitterConfig(enabled=True, shift=0.05))
+    rotation: RotationConfig = Field(default_factory=RotationConfig)
     augment: AugmentConfig = Field(default_factory=AugmentConfig)
 
 
