@@ -474,7 +474,8 @@ def add_export_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, metavar="FILE", help="the model file to write (and FILE.json beside it)")
     parser.add_argument("--precision", default="fp16", choices=("fp32", "fp16", "int8"),
                         help="weight storage: as trained, half precision, or int8 rows with a scale each")
-    parser.add_argument("--data", default=None, metavar="DIR", help="the training dataset, recorded (name, seed, size)")
+    parser.add_argument("--data", default=None, nargs="+", metavar="DIR",
+                        help="the training dataset(s), recorded (name, seed, size)")
     parser.add_argument("--report", action="append", default=[], metavar="JSON",
                         help="an evaluation report to record (e.g. RUN/eval/test-step_N/tz_eval.json); repeatable")
     parser.add_argument("--reference-data", default=None, metavar="DIR",

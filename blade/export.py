@@ -64,17 +64,19 @@ def read_provenance(path: str | Path) -> dict:
     return json.loads(sidecar.read_text())
 
 
-def training_provenance(data_dir: str | Path | None, reports: list[str | Path],
+def training_provenance(data_dir: str | Path | list[str | Path] | None, reports: list[str | Path],
                         command: str | None) -> dict:
     """What to record beside a model: its training data (name, seed, size, code version of
-    the renders, from ``manifest.json``), the evaluation reports (JSON files) and the command."""
+    the renders, from ``manifest.json``; a list of those for several folders), the evaluation
+    reports (JSON files) and the command."""
     record: dict = {}
     if command:
         record["command"] = command
-    if data_dir is not None:
-        manifest = load_manifest(Path(data_dir))
-        record["training_data"] = {key: manifest.get(key) for key in
-                                   ("name", "seed", "num_samples", "splits", "code_version")}
+    folders = [data_dir] if isinstance(data_dir, (str, Path)) else list(data_dir or [])
+    datasets = [{key: load_manifest(Path(folder)).get(key) for key in
+                 ("name", "seed", "num_samples", "splits", "code_version")} for folder in folders]
+    if datasets:
+        record["training_data"] = datasets[0] if len(datasets) == 1 else datasets
     for report in reports:
         path = Path(report)
         try:
@@ -82,6 +84,12 @@ def training_provenance(data_dir: str | Path | None, reports: list[str | Path],
         except (OSError, json.JSONDecodeError) as error:
             raise CheckpointError(f"--report {path}: not a readable JSON report ({error})") from None
     return record
+
+
+def training_datasets(record: dict) -> list[dict]:
+    """The rendered datasets a model's provenance names (one or several; none for drawn bodies)."""
+    data = record.get("training_data") or []
+    return [data] if isinstance(data, dict) else list(data)
 
 
 def add_reference(model: str | Path, data_dir: str | Path, count: int) -> dict:

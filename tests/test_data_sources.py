@@ -53,3 +53,15 @@ def test_datasets_of_one_body_model_drawn_otherwise_are_one_model():
     assert body_model_key(other_draws) == body_model_key(BodyConfig())
     assert body_model_key(BodyConfig(model="smplx", smplx={"gender": "female"})) != \
         body_model_key(BodyConfig(model="smplx", smplx={"gender": "male"}))
+
+
+def test_a_model_trained_on_two_folders_records_both(tmp_path):
+    from blade.export import training_datasets, training_provenance
+
+    first = write_fake_dataset(tmp_path / "a", config={"name": "bedlamcc-a", "seed": 1})
+    second = write_fake_dataset(tmp_path / "b", config={"name": "bedlamcc-b", "seed": 5})
+    both = training_provenance([str(first), str(second)], [], "blade train-keypoints")
+    assert [(d["name"], d["seed"]) for d in training_datasets(both)] == [("bedlamcc-a", 1), ("bedlamcc-b", 5)]
+    one = training_provenance(str(first), [], None)
+    assert one["training_data"]["name"] == "bedlamcc-a" and len(training_datasets(one)) == 1
+    assert training_datasets(training_provenance(None, [], None)) == []

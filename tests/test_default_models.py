@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from blade.export import read_provenance
+from blade.export import read_provenance, training_datasets
 from blade.models.default import DEFAULT_DIR, default_checkpoint
 from tests.helpers import built_once, requires_bpy
 
@@ -26,7 +26,8 @@ def test_each_default_is_small_and_says_where_it_came_from(task):
     record = read_provenance(path)
     assert record["task"] == task and record["file_bytes"] == path.stat().st_size
     assert record["command"].startswith(f"blade train-{task}")
-    assert record["training_data"]["name"].startswith("bedlamcc-") and record["training_data"]["seed"] is not None
+    datasets = training_datasets(record)
+    assert datasets and all(d["name"].startswith("bedlamcc-") and d["seed"] is not None for d in datasets)
     assert record["code_version"] and record["reference"]["samples"]
     assert (DEFAULT_DIR / "PROVENANCE.md").read_text().count(f"{task}.pt") >= 1
 

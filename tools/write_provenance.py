@@ -12,6 +12,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from blade.export import training_datasets  # noqa: E402
 from blade.report import markdown_table  # noqa: E402
 
 METRICS = {"tz": ("E_Tz", "E_1/Tz"), "pose": ("MPJPE", "PA-MPJPE", "PVE"), "tzjoints": ("E_1/Tz", "E_Tz"),
@@ -45,13 +46,14 @@ def stat(value, which: str):
 
 
 def section(record: dict, name: str) -> str:
-    data = record.get("training_data", {})
+    datasets = training_datasets(record)
     lines = [f"## `{name}` ({record['task']}, step {record['step']}, {record['precision']}, "
              f"{record['file_bytes'] / 1e6:.2f} MB)\n",
              f"- trained with: `{record.get('command', '?')}`",
-             (f"- training data: `{data.get('name')}`, seed {data.get('seed')}, "
-              f"{data.get('num_samples')} samples (splits {data.get('splits')}), rendered by bedlamcc "
-              f"{data.get('code_version')}" if data else
+             ("- training data: " + "; ".join(
+                 f"`{data.get('name')}`, seed {data.get('seed')}, {data.get('num_samples')} samples (splits "
+                 f"{data.get('splits')}), rendered by bedlamcc {data.get('code_version')}" for data in datasets)
+              if datasets else
               "- training data: bodies and cameras drawn from the generator config's samplers (no renders)"),
              f"- exported from `{record['source_checkpoint']}` (sha256 `{record['source_sha256'][:16]}…`) "
              f"by code version `{record['code_version']}`"]
