@@ -26,7 +26,7 @@ from bedlamcc.skeleton import JOINT_NAMES
 from blade.data.crops import person_box
 from blade.data.sources import ShardSource
 from blade.keypoints.detector import KeypointDetector
-from blade.keypoints.evaluate import samples_of, source_errors, swapped_share
+from blade.keypoints.evaluate import SCORED_INDEX, samples_of, source_errors, swapped_share
 from blade.keypoints.joints import SOURCE_JOINTS
 from blade.models.default import DEFAULT_DIR
 from blade.pose.lift.data import per_sample
@@ -91,10 +91,15 @@ def lifter_rows(data: str, split: str, train: str, detector: Callable, out: Path
     return [f"| shipped lifter's base on ({split}) | PA-MPJPE (mm) | MPJPE (mm) |", "|---|---|---|", *rows]
 
 
-def joint_recall(errors: dict[str, np.ndarray]) -> np.ndarray:
-    """% of each source joint's appearances in the image that the source gives."""
-    true = errors["true"]
-    return 100 * (errors["given"] & true).sum(0) / np.maximum(true.sum(0), 1)
+def joint_recall(errors: dict[str, np.ndarray], visible: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """Per source joint: % of its appearances in the image that the source gives, over all of
+    them, the unoccluded (``visible``, (N, J)) and the occluded ones; and the occluded share (%)
+    of the appearances it misses."""
+    true, given = errors["true"], errors["given"]
+    share = lambda hit, of: 100 * (hit & of).sum(0) / np.maximum(of.sum(0), 1)  # noqa: E731
+    return [("recall %", share(given, true)), ("recall % of the visible", share(given, true & visible)),
+            ("recall % of the occluded", share(given, true & ~visible)),
+            ("occluded % of the misses", share(~visible, true & ~given))]
 
 
 def swap_rows(samples: list[dict], split: str, detector: Callable) -> tuple[list[str], np.ndarray]:
@@ -108,7 +113,8 @@ def swap_rows(samples: list[dict], split: str, detector: Callable) -> tuple[list
         shares = [swapped_share(errors, np.ones(len(samples), bool)), *(swapped_share(errors, m) for _, m in groups)]
         lines.append(f"| {name} | " + " | ".join("–" if s is None else f"{s:.1f}" for s in shares) + " |")
         if source is detector:
-            recall = joint_recall(errors)
+            visible = np.array([np.asarray(s["labels"].joints_visible, bool)[SCORED_INDEX] for s in samples])
+            recall = joint_recall(errors, visible)
     return lines, recall
 
 
@@ -126,7 +132,8 @@ def main() -> None:
     if args.train:
         lines += ["", *lifter_rows(args.data, args.split, args.train, detector, args.out)]
     lines += ["", f"| heatmap network ({args.split}) | " + " | ".join(SOURCE_JOINTS) + " |",
-              "|---|" + "---|" * len(SOURCE_JOINTS), "| recall % | " + " | ".join(f"{r:.0f}" for r in recall) + " |"]
+              "|---|" + "---|" * len(SOURCE_JOINTS),
+              *(f"| {name} | " + " | ".join(f"{r:.0f}" for r in row) + " |" for name, row in recall)]
     print("\n".join(lines))
 
 
