@@ -17,6 +17,7 @@ from bedlamcc.atomic import atomic_write_json
 from bedlamcc.cli_base import package_version
 from bedlamcc.errors import CheckpointError
 from bedlamcc.shards import file_sha256, load_manifest
+from blade.data.sources import dataset_folders
 from blade.evaluation.reference import reference_predictions
 from blade.training.checkpoint import load_checkpoint, save_checkpoint
 from blade.training.weights import SCALES_KEY, Precision, compact_weights
@@ -72,9 +73,8 @@ def training_provenance(data_dir: str | Path | list[str | Path] | None, reports:
     record: dict = {}
     if command:
         record["command"] = command
-    folders = [data_dir] if isinstance(data_dir, (str, Path)) else list(data_dir or [])
-    datasets = [{key: load_manifest(Path(folder)).get(key) for key in
-                 ("name", "seed", "num_samples", "splits", "code_version")} for folder in folders]
+    datasets = [{key: load_manifest(folder).get(key) for key in
+                 ("name", "seed", "num_samples", "splits", "code_version")} for folder in dataset_folders(data_dir)]
     if datasets:
         record["training_data"] = datasets[0] if len(datasets) == 1 else datasets
     for report in reports:

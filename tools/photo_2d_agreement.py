@@ -49,12 +49,13 @@ def main() -> None:
     parser.add_argument("keypoints", nargs="*", default=[str(DEFAULT_DIR / "keypoints.pt")])
     args = parser.parse_args()
     segmenter = MediaPipeSegmenter()
+    detectors = {path: KeypointDetector(path) for path in args.keypoints}  # each network loaded once
     print("| photo | heatmap network | MediaPipe's joints | also given % | within 10 % of the box % | median distance, % of box |")
     print("|---|---|---|---|---|---|")
     for name in PHOTOS:
         rgb = photo(name)
-        for path in args.keypoints:
-            print(f"| {name} | {path} | {agreement(KeypointDetector(path), rgb, segmenter)} |")
+        for path, detector in detectors.items():
+            print(f"| {name} | {path} | {agreement(detector, rgb, segmenter)} |")
     segmenter.close()
 
 

@@ -26,6 +26,13 @@ def require_pinhole(manifest: dict, data_dir: Path) -> None:
                            "generated with camera.lens.model pinhole")
 
 
+def dataset_folders(data_dir: str | Path | Sequence[str | Path] | None) -> list[Path]:
+    """One dataset folder or several (``--data DIR [DIR ...]``) as a list of paths; None: none."""
+    if data_dir is None:
+        return []
+    return [Path(data_dir)] if isinstance(data_dir, (str, Path)) else [Path(folder) for folder in data_dir]
+
+
 class SampleSource(Protocol):
     """Where samples come from: units (shards) of records, decoded lazily."""
 
@@ -45,8 +52,7 @@ class ShardSource:
     other splits and records skipped on resume are never image-decoded."""
 
     def __init__(self, data_dir: str | Path | Sequence[str | Path]):
-        folders = [data_dir] if isinstance(data_dir, (str, Path)) else list(data_dir)
-        self.data_dirs = [Path(folder) for folder in folders]
+        self.data_dirs = dataset_folders(data_dir)
         if not self.data_dirs:
             raise ValueError("ShardSource needs at least one dataset folder")
         self.data_dir = self.data_dirs[0]

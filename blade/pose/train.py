@@ -15,7 +15,7 @@ import numpy as np
 from bedlamcc import shards
 from bedlamcc.bodies import BodyConfig, make_body_model
 from bedlamcc.errors import DatasetError
-from blade.data.sources import SampleSource, ShardSource
+from blade.data.sources import SampleSource, ShardSource, dataset_folders
 from blade.pose.config import PoseTrainConfig, validate_pose_config
 from blade.pose.task import PoseTask
 from blade.training.loop import TrainSummary, train
@@ -25,7 +25,7 @@ def dataset_body_model(data_dir: str | Path | Sequence[str | Path]):
     """The body model a dataset was rendered with (from ``manifest.json``'s config); of several
     folders, the one they all share (their pose samplers may differ; DatasetError if their body
     models do)."""
-    folders = [Path(data_dir)] if isinstance(data_dir, (str, Path)) else [Path(f) for f in data_dir]
+    folders = dataset_folders(data_dir)
     configs = []
     for folder in folders:
         body = shards.load_manifest(folder).get("config", {}).get("body")
