@@ -12,7 +12,8 @@ Presets in ``configs/train/``: ``lifter-cpu`` (both stages on two CPU cores) and
   afresh for every example), ``pool_seed`` their seed, ``pool_file`` where the pool is kept
   (default: ``body_pool.npz`` in the run folder; runs that name one file share one pool, which
   each reads if it holds their pool and otherwise draws and writes), and ``noise`` the 2D
-  corruption (:class:`blade.pose.lift.joints2d.JointNoiseConfig`).
+  corruption (:class:`blade.pose.lift.joints2d.JointNoiseConfig`); ``detected`` (off unless
+  set) adds rendered samples with a heatmap network's own 2D joints (:class:`DetectedConfig`).
 - ``loss``: BLADE's weights (shape 1, pose 1, joints 5, vertices 5) and ``w_reproject``, an
   L1 between the predicted joints projected with the label camera and the clean 2D joints, both
   box-normalised (:mod:`blade.pose.lift.joints2d`), over the joints in the image.
@@ -61,6 +62,25 @@ def known_joints(value: list[str]) -> list[str]:
     return value
 
 
+class DetectedConfig(Strict):
+    """Rendered samples whose input is a heatmap network's own 2D joints, uncorrupted (their
+    errors are the detector's), pooled with the drawn examples (:mod:`blade.pose.lift.detected`):
+    ``data`` the dataset folders (renders the network did not train on), ``split`` theirs,
+    ``keypoints`` the heatmap checkpoint, ``repeat`` how many times each is served per pass over
+    the pool, ``file`` where the detections are kept (default: ``detected.npz`` in the run folder)."""
+
+    data: list[str] = Field(min_length=1)
+    split: str = "train"
+    keypoints: str
+    repeat: int = Field(1, gt=0)
+    file: str | None = None
+
+    @field_validator("data", mode="before")
+    @classmethod
+    def _one_or_several(cls, value):
+        return [value] if isinstance(value, str) else value
+
+
 class LiftDataConfig(LoopDataConfig):
     """Drawn examples (see the module docstring)."""
 
@@ -69,6 +89,7 @@ class LiftDataConfig(LoopDataConfig):
     pool_seed: int = 1000
     pool_file: str | None = None
     noise: JointNoiseConfig = Field(default_factory=JointNoiseConfig)
+    detected: DetectedConfig | None = None
 
 
 class LiftOptimConfig(LoopOptimConfig):

@@ -1,5 +1,7 @@
-"""Lifter batches from drawn examples (:class:`blade.pose.lift.draws.PoolSource`) or rendered
-shards (any other source), through the shared :class:`blade.data.stream.ExampleStream`.
+"""Lifter batches from drawn examples (:class:`blade.pose.lift.draws.PoolSource`), detected
+renders (:class:`blade.pose.lift.detected.DetectedSource`, their input the detector's joints,
+never corrupted further) or rendered shards (any other source), through the shared
+:class:`blade.data.stream.ExampleStream`.
 
 One example: the lifter's input (``joints_2d`` (22, 2) box-normalised, ``visibility`` (22,),
 ``box`` (3,) px; corrupted in training, :mod:`blade.pose.lift.joints2d`); ``target_2d`` (22, 2)
@@ -50,7 +52,7 @@ def numpy_rng(gen: torch.Generator) -> np.random.Generator:
 
 class LiftStream(ExampleStream):
     """Lifter batches (see the module docstring) for one rank; ``dataset`` and ``pool`` serve
-    drawn samples, ``body_model`` / ``vertex_index`` rendered ones."""
+    drawn samples, ``detected`` detected renders, ``body_model`` / ``vertex_index`` rendered ones."""
 
     cfg: LiftDataConfig
 
@@ -58,11 +60,12 @@ class LiftStream(ExampleStream):
                  pool: BodyPool | None, body_model, vertex_index: np.ndarray | None, tz_input: TzInput,
                  train: bool, seed: int = 0, rank: int = 0, world_size: int = 1, start_batch: int = 0,
                  input_joints: np.ndarray | None = None, joints_from: JointsFrom | None = None,
-                 corrupt_input: bool = True):
+                 corrupt_input: bool = True, detected=None):
         super().__init__(source, split, cfg, train=train, seed=seed, rank=rank, world_size=world_size,
                          start_batch=start_batch)
         self.dataset, self.pool, self.body_model, self.vertex_index = dataset, pool, body_model, vertex_index
         self.tz_input, self.joints_from, self.corrupt_input = tz_input, joints_from, corrupt_input
+        self.detected = detected
         self.input_joints = np.ones(22, bool) if input_joints is None else np.asarray(input_joints, bool)
 
     @property
@@ -77,14 +80,17 @@ class LiftStream(ExampleStream):
             record = example_from_pool(self.dataset, self.pool, entry, rng)
             sample["labels"]["tz"] = record["tz"]
             return record
+        if "detected_entry" in sample:
+            return self.detected.record(sample["detected_entry"])
         return example_from_labels(sample["labels"], self.body_model, self.vertex_index)
 
     def example(self, sample: dict, gen: torch.Generator | None) -> dict:
         rng = numpy_rng(gen) if gen is not None else None
         record = self.record(sample, rng)
         clean_uv, clean_valid = record.pop("uv"), record.pop("valid")
-        uv, valid = self.joints_from(sample) if self.joints_from else (clean_uv, clean_valid)
-        if rng is not None and self.corrupt_input:
+        detected = record.pop("detected", None)
+        uv, valid = detected or (self.joints_from(sample) if self.joints_from else (clean_uv, clean_valid))
+        if rng is not None and self.corrupt_input and detected is None:
             uv, valid = corrupt(uv, valid, self.cfg.noise, rng)
         inputs = lifter_input(uv, np.asarray(valid, bool) & self.input_joints)
         target_2d = normalise(clean_uv, clean_valid, inputs["box"].double().numpy())

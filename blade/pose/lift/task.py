@@ -7,8 +7,8 @@ Examples: :class:`blade.pose.lift.data.LiftStream`. Loss: BLADE's F^pose loss
 logged as ``loss_shape``, ``loss_pose`` (rad), ``loss_joints``, ``loss_vertices`` (m) and
 ``loss_reproject`` (box-normalised units).
 
-A task instance is bound to a run: ``LiftTask(body_model, cfg.loss, dataset, pool)`` streams
-and trains; ``LiftTask()`` only loads configs and builds models.
+A task instance is bound to a run: ``LiftTask(body_model, cfg.loss, dataset, pool[, detected])``
+streams and trains; ``LiftTask()`` only loads configs and builds models.
 """
 from __future__ import annotations
 
@@ -79,9 +79,10 @@ class LiftTask:
     name = "lifter"
     loss_parts: tuple[str, ...] = ("loss_shape", "loss_pose", "loss_joints", "loss_vertices", "loss_reproject")
 
-    def __init__(self, body_model=None, loss: LiftLossConfig | None = None, dataset=None, pool=None):
+    def __init__(self, body_model=None, loss: LiftLossConfig | None = None, dataset=None, pool=None,
+                 detected=None):
         loss = loss or LiftLossConfig()
-        self.body_model, self.dataset, self.pool = body_model, dataset, pool
+        self.body_model, self.dataset, self.pool, self.detected = body_model, dataset, pool, detected
         self.weights = {"shape": loss.w_shape, "pose": loss.w_pose, "joints": loss.w_joints,
                         "vertices": loss.w_vertices}
         self.w_reproject = loss.w_reproject
@@ -115,7 +116,8 @@ class LiftTask:
                           body_model=self.body_model, vertex_index=self.vertex_index,
                           tz_input=make_tz_input(tz), train=train,
                           input_joints=np.array([name in cfg.model.input_joints for name in JOINT_NAMES]), seed=seed, rank=rank,
-                          world_size=world_size, start_batch=start_batch, joints_from=joints_from)
+                          world_size=world_size, start_batch=start_batch, joints_from=joints_from,
+                          detected=self.detected)
 
     def body_layer(self, device: torch.device) -> BodyLayer:
         if self._layer is None:

@@ -1,7 +1,8 @@
 """Training on drawn examples (the lifter, and Tz from the joints): the dataset config's body
 model, a pool of bodies (built once per run folder and kept there as ``body_pool.npz``, so a
-resumed run reuses it), then the shared loop (:mod:`blade.training.loop`; run folder and
-resume rules there)."""
+resumed run reuses it), with ``data.detected`` detected renders beside them (kept as
+``detected.npz``, :mod:`blade.pose.lift.detected`), then the shared loop
+(:mod:`blade.training.loop`; run folder and resume rules there)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -13,12 +14,14 @@ from bedlamcc.config.dataset import load_config
 from bedlamcc.folders import ensure_folder
 from blade.pose.lift.config import LiftLossConfig, LiftTrainConfig, validate_lift_config
 from blade.pose.lift.depth import TZ_JOINTS, TzJointsTask, TzJointsTrainConfig
+from blade.pose.lift.detected import DetectedSource, MixedSource, build_detected_set
 from blade.pose.lift.draws import PoolSource, build_pool
 from blade.pose.lift.task import LiftTask
 from blade.pose.train import bind_body_model
 from blade.training.loop import TrainSummary, train
 
 POOL_FILE = "body_pool.npz"
+DETECTED_FILE = "detected.npz"
 CLEARANCE_VERTICES = 1024
 """Vertices a pool keeps per body when the task has no vertex loss: enough for the camera's
 clearance to the skin (as the lifter's ``lifter-cpu`` pool, so the two can share one)."""
@@ -44,11 +47,27 @@ def train_tz_joints(config: str | Path | TzJointsTrainConfig | dict, out_dir: st
 
 
 def train_on_draws(task: LiftTask, cfg, out_dir: str | Path) -> TrainSummary:
-    """Build (or read) the run's body pool for ``task`` (bound to a body model and a dataset
-    config; kept in ``data.pool_file``, else the run folder) and train it on the loop."""
+    """Build (or read) the run's detected renders, if any, and body pool for ``task`` (bound to
+    a body model and a dataset config; kept in ``data.pool_file``, else the run folder) and
+    train it on the loop."""
     run_dir = ensure_folder(out_dir, "--out")
     index = task.vertex_index if task.vertex_index is not None else np.arange(len(task.body_model.vertex_part))
+    detected = detected_source(task, cfg, run_dir, index) if cfg.data.detected is not None else None
     cache = Path(cfg.data.pool_file) if cfg.data.pool_file else run_dir / POOL_FILE
     task.pool = build_pool(task.dataset, task.body_model, cfg.data.pool_size, cfg.data.pool_seed, index,
                            cache=ensure_folder(cache.parent, "data.pool_file's folder") / cache.name)
-    return train(task, cfg, PoolSource(task.pool, cfg.data.train_split), run_dir)
+    source = PoolSource(task.pool, cfg.data.train_split)
+    if detected is not None:
+        source = MixedSource([(source, 1), (detected, cfg.data.detected.repeat)])
+    return train(task, cfg, source, run_dir)
+
+
+def detected_source(task: LiftTask, cfg, run_dir: Path, index: np.ndarray) -> DetectedSource:
+    """The detected renders of ``cfg.data.detected`` (built or read from ``data.detected.file``,
+    else the run folder's :data:`DETECTED_FILE`), bound to ``task``, as a source of its train split."""
+    detected = cfg.data.detected
+    cache = Path(detected.file) if detected.file else run_dir / DETECTED_FILE
+    cache = ensure_folder(cache.parent, "data.detected.file's folder") / cache.name
+    task.detected = build_detected_set(detected.data, detected.split, detected.keypoints, task.body_model, index,
+                                       task.dataset.body, cache)
+    return DetectedSource(task.detected, cfg.data.train_split)
