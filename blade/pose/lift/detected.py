@@ -20,9 +20,7 @@ and 28 % on validation renders).
 from __future__ import annotations
 
 import hashlib
-import io
 import json
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
@@ -30,10 +28,10 @@ from typing import Any, Sequence
 import numpy as np
 from tqdm import tqdm
 
-from bedlamcc.atomic import atomic_write_bytes
 from bedlamcc.config.body import BodyConfig
 from bedlamcc.errors import ConfigError, DatasetError
 from bedlamcc.shards import file_sha256
+from blade.data.npz_cache import load_arrays, save_arrays
 from blade.data.sources import SampleSource, ShardSource
 from blade.pose.lift.draws import POOL_BATCH, example_from_labels
 
@@ -63,28 +61,20 @@ class DetectedSet:
         return record
 
     def save(self, path: Path, fingerprint: str) -> None:
-        buffer = io.BytesIO()
-        np.savez(buffer, fingerprint=np.array(fingerprint), keys=self.keys, detected_uv=self.detected_uv,
-                 detected_valid=self.detected_valid, **{f"record_{k}": v for k, v in self.records.items()})
-        atomic_write_bytes(path, buffer.getvalue())
+        save_arrays(path, fingerprint, {"keys": self.keys, "detected_uv": self.detected_uv,
+                                        "detected_valid": self.detected_valid,
+                                        **{f"record_{k}": v for k, v in self.records.items()}})
 
     @classmethod
     def load(cls, path: Path, fingerprint: str) -> "DetectedSet | None":
         """The set stored at ``path`` if it was built with ``fingerprint``, else None;
         ConfigError when ``path`` is a folder or a file that is not such a set."""
-        if path.is_dir():
-            raise ConfigError(f"data.detected.file {path}: a folder; name a file (e.g. {path}/detected.npz)")
-        if not path.is_file():
+        names = ["keys", "detected_uv", "detected_valid", *(f"record_{name}" for name in RECORD_FIELDS)]
+        arrays = load_arrays(path, fingerprint, names, "data.detected.file", "detected set")
+        if arrays is None:
             return None
-        try:
-            with np.load(path) as data:
-                if str(data["fingerprint"]) != fingerprint:
-                    return None
-                return cls(data["keys"], data["detected_uv"], data["detected_valid"],
-                           {name: data[f"record_{name}"] for name in RECORD_FIELDS})
-        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as error:
-            raise ConfigError(f"{path}: not a detected set ({type(error).__name__}); remove it or give "
-                              "data.detected.file another path") from None
+        return cls(arrays["keys"], arrays["detected_uv"], arrays["detected_valid"],
+                   {name: arrays[f"record_{name}"] for name in RECORD_FIELDS})
 
 
 def detected_fingerprint(keypoints: Path, source: ShardSource, split: str, vertex_index: np.ndarray,

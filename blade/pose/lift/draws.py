@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,14 +24,13 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from bedlamcc.atomic import atomic_write_bytes
 from bedlamcc.bodies import BodyMesh
 from bedlamcc.config.dataset import DatasetConfig
-from bedlamcc.errors import ConfigError
 from bedlamcc.labels import SampleLabels
 from bedlamcc.sampling import rng_for
 from bedlamcc.spec import camera_draw_from, place_camera
 from bedlamcc.visibility import MIN_DEPTH_M
+from blade.data.npz_cache import load_arrays, save_arrays
 from blade.pose.targets import pose_targets, relative_to, rotations_in_camera
 
 POOL_BATCH = 64
@@ -59,28 +57,14 @@ class BodyPool:
         return len(self.yaw)
 
     def save(self, path: Path, fingerprint: str) -> None:
-        import io
-
-        buffer = io.BytesIO()
-        np.savez(buffer, fingerprint=np.array(fingerprint), **self.__dict__)
-        atomic_write_bytes(path, buffer.getvalue())
+        save_arrays(path, fingerprint, self.__dict__)
 
     @classmethod
     def load(cls, path: Path, fingerprint: str) -> "BodyPool | None":
         """The pool stored at ``path`` if it was built with ``fingerprint``, else None;
         ConfigError when ``path`` is a folder or a file that is not a pool (it is not overwritten)."""
-        if path.is_dir():
-            raise ConfigError(f"data.pool_file {path}: a folder; name a file (e.g. {path}/body_pool.npz)")
-        if not path.is_file():
-            return None
-        try:
-            with np.load(path) as data:
-                if str(data["fingerprint"]) != fingerprint:
-                    return None
-                return cls(**{name: data[name] for name in cls.__dataclass_fields__})
-        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as error:
-            raise ConfigError(f"{path}: not a body pool ({type(error).__name__}); remove it or give "
-                              "data.pool_file another path") from None
+        arrays = load_arrays(path, fingerprint, list(cls.__dataclass_fields__), "data.pool_file", "body pool")
+        return None if arrays is None else cls(**arrays)
 
 
 def pool_fingerprint(cfg: DatasetConfig, size: int, seed: int, vertex_index: np.ndarray) -> str:
