@@ -112,3 +112,17 @@ def test_training_beside_detected_renders_runs_and_bad_settings_are_one_line(tin
                            "--out", str(tmp_path / "tzj")])
         err = capsys.readouterr().err.strip()
         assert code == 2 and len(err.splitlines()) == 1 and named in err, err
+
+
+def test_detected_noise_cuts_detected_bodies_as_portraits_are(detected_tiny, anny_model):
+    from blade.pose.data import make_tz_input
+
+    detected, _, index = detected_tiny
+    cut = {"data": ["unused"], "keypoints": "unused.pt",
+           "noise": {"jitter": 0, "drop": 0, "limb_drop": 0, "outlier": 0, "frame": 1.0}}
+    stream = LiftStream(DetectedSource(detected), "train", LiftDataConfig(detected=cut, batch_size=1),
+                        dataset=None, pool=None, body_model=anny_model, vertex_index=index,
+                        tz_input=make_tz_input("gt"), train=True, detected=detected)
+    for entry in range(len(detected)):
+        example = stream.example(stream.source.decode(entry), torch.Generator().manual_seed(entry))
+        assert example["visibility"].sum() < detected.detected_valid[entry].sum()  # cut below a line

@@ -45,16 +45,25 @@ def stat(value, which: str):
     return value if which == "mean" else None
 
 
+def training_data_line(record: dict, datasets: list[dict]) -> str:
+    """What the model trained on: rendered datasets, drawn bodies, or drawn bodies beside the
+    heatmap network's joints on renders (``data.detected``: a drawn-body task with datasets)."""
+    drawn = "bodies and cameras drawn from the generator config's samplers"
+    if not datasets:
+        return f"- training data: {drawn} (no renders)"
+    rendered = "; ".join(f"`{data.get('name')}`, seed {data.get('seed')}, {data.get('num_samples')} samples (splits "
+                         f"{data.get('splits')}), rendered by bedlamcc {data.get('code_version')}" for data in datasets)
+    if record["task"] in ("lifter", "tzjoints"):
+        return f"- training data: {drawn}, and the heatmap network's 2D joints on the train renders of {rendered}"
+    return f"- training data: {rendered}"
+
+
 def section(record: dict, name: str) -> str:
     datasets = training_datasets(record)
     lines = [f"## `{name}` ({record['task']}, step {record['step']}, {record['precision']}, "
              f"{record['file_bytes'] / 1e6:.2f} MB)\n",
              f"- trained with: `{record.get('command', '?')}`",
-             ("- training data: " + "; ".join(
-                 f"`{data.get('name')}`, seed {data.get('seed')}, {data.get('num_samples')} samples (splits "
-                 f"{data.get('splits')}), rendered by bedlamcc {data.get('code_version')}" for data in datasets)
-              if datasets else
-              "- training data: bodies and cameras drawn from the generator config's samplers (no renders)"),
+             training_data_line(record, datasets),
              f"- exported from `{record['source_checkpoint']}` (sha256 `{record['source_sha256'][:16]}…`) "
              f"by code version `{record['code_version']}`"]
     reference = record.get("reference")

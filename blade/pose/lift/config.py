@@ -67,13 +67,16 @@ class DetectedConfig(Strict):
     errors are the detector's), pooled with the drawn examples (:mod:`blade.pose.lift.detected`):
     ``data`` the dataset folders (renders the network did not train on), ``split`` theirs,
     ``keypoints`` the heatmap checkpoint, ``repeat`` how many times each is served per pass over
-    the pool, ``file`` where the detections are kept (default: ``detected.npz`` in the run folder)."""
+    the pool, ``file`` where the detections are kept (default: ``detected.npz`` in the run folder),
+    ``noise`` corruption on top of the detector's errors (default none; e.g. ``frame`` to cut
+    detected bodies as portraits are, so that a cut body does not mean a near camera)."""
 
     data: list[str] = Field(min_length=1)
     split: str = "train"
     keypoints: str
     repeat: int = Field(1, gt=0)
     file: str | None = None
+    noise: JointNoiseConfig = Field(default_factory=lambda: JointNoiseConfig(jitter=0, drop=0, limb_drop=0, outlier=0))
 
     @field_validator("data", mode="before")
     @classmethod

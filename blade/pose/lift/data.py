@@ -1,6 +1,6 @@
 """Lifter batches from drawn examples (:class:`blade.pose.lift.draws.PoolSource`), detected
 renders (:class:`blade.pose.lift.detected.DetectedSource`, their input the detector's joints,
-never corrupted further) or rendered shards (any other source), through the shared
+corrupted only by ``detected.noise``) or rendered shards (any other source), through the shared
 :class:`blade.data.stream.ExampleStream`.
 
 One example: the lifter's input (``joints_2d`` (22, 2) box-normalised, ``visibility`` (22,),
@@ -90,8 +90,9 @@ class LiftStream(ExampleStream):
         clean_uv, clean_valid = record.pop("uv"), record.pop("valid")
         detected = record.pop("detected", None)
         uv, valid = detected or (self.joints_from(sample) if self.joints_from else (clean_uv, clean_valid))
-        if rng is not None and self.corrupt_input and detected is None:
-            uv, valid = corrupt(uv, valid, self.cfg.noise, rng)
+        noise = self.cfg.noise if detected is None else (self.cfg.detected and self.cfg.detected.noise)
+        if rng is not None and self.corrupt_input and noise:
+            uv, valid = corrupt(uv, valid, noise, rng)
         inputs = lifter_input(uv, np.asarray(valid, bool) & self.input_joints)
         target_2d = normalise(clean_uv, clean_valid, inputs["box"].double().numpy())
         return {"key": sample["key"], **inputs, "target_2d": torch.from_numpy(target_2d),
