@@ -3,7 +3,9 @@
 # an interruption: each command continues its run folder). Two lanes train at once, one thread
 # each (the models of one lane do not wait for the other's):
 #   renders: the heatmap network on DATA's renders (DATA: a dataset folder, or several joined by
-#            commas, e.g. data/cpu-study,data/cpu-study-extra), then Tz from the joints' layout;
+#            commas, e.g. data/cpu-study,data/cpu-study-extra), then Tz from the joints' layout,
+#            trained beside DATA's renders with that network's own 2D joints (data.detected, cut
+#            as portraits are 30 % of the time);
 #   draws:   the lifter's base, then its Tz-conditioned control stage;
 # the drawn-body models (Tz from the joints, the lifter) train on bodies and cameras drawn from
 # DATASET's samplers (no rendering) and share one pool of bodies, RUNS/body_pool-DATASET.npz.
@@ -18,9 +20,16 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 pool="$runs/body_pool-$(basename "$dataset" .yaml).npz"
 draws_log="$runs/train-draws.log"
 
+# the detected renders get only the portrait cut on top of the network's own errors
+detected_noise="jitter: 0, drop: 0, limb_drop: 0, outlier: 0, frame: 0.3"
+
 renders_lane() {
     blade train-keypoints --config keypoints-cpu --data "${data_dirs[@]}" --out "$runs/keypoints"
+    local keypoints folders
+    keypoints=$(ls "$runs/keypoints/checkpoints/"step_*.pt | tail -1)
+    folders=$(IFS=,; echo "${data_dirs[*]}")
     blade train-tz-joints --config tzjoints-cpu --set "data.dataset=$dataset" --set "data.pool_file=$pool" \
+        --set "data.detected={data: [$folders], keypoints: $keypoints, repeat: 8, noise: {$detected_noise}}" \
         --out "$runs/tzjoints"
 }
 
