@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from blade.data.sources import ShardSource
+from blade.data.sources import ShardSource, samples_of
 from blade.evaluation.depth import eval_depth
 from blade.keypoints.detector import KeypointDetector
-from blade.keypoints.evaluate import samples_of, source_errors, summary
+from blade.keypoints.evaluate import source_errors, summary
 from blade.models.default import DEFAULT_DIR
 from blade.pose.lift.evaluate import eval_lifter
 

@@ -24,9 +24,9 @@ import numpy as np
 
 from bedlamcc.skeleton import JOINT_NAMES
 from blade.data.crops import person_box
-from blade.data.sources import ShardSource
+from blade.data.sources import ShardSource, samples_of
 from blade.keypoints.detector import KeypointDetector
-from blade.keypoints.evaluate import SCORED_INDEX, samples_of, source_errors, swapped_share
+from blade.keypoints.evaluate import SCORED_INDEX, source_errors, swapped_share
 from blade.keypoints.joints import SOURCE_JOINTS
 from blade.models.default import DEFAULT_DIR
 from blade.pose.lift.data import per_sample

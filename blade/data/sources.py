@@ -4,6 +4,7 @@ serves in-memory samples (tests, benchmarks) through the same interface."""
 from __future__ import annotations
 
 import json
+from itertools import islice
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any, Iterable, Iterator, Protocol, Sequence
@@ -42,6 +43,28 @@ class SampleSource(Protocol):
     def tz_of(self, record: Any) -> float: ...
     def decode(self, record: Any) -> dict: ...
     def count(self, split: str) -> int: ...
+
+
+class EntrySource:
+    """Entries ``0 .. size - 1`` held in memory, all of one ``split``, in units of ``unit_size``
+    (a :class:`SampleSource` but for ``decode`` and ``tz_of``, which subclasses define)."""
+
+    def __init__(self, size: int, split: str, unit_size: int):
+        self.size, self.split, self.unit_size = size, split, unit_size
+
+    def units(self, split: str) -> list[range]:
+        if split != self.split:
+            return []
+        return [range(s, min(self.size, s + self.unit_size)) for s in range(0, self.size, self.unit_size)]
+
+    def records(self, unit: range) -> range:
+        return unit
+
+    def split_of(self, record: int) -> str:
+        return self.split
+
+    def count(self, split: str) -> int:
+        return self.size if split == self.split else 0
 
 
 class ShardSource:
@@ -143,6 +166,12 @@ def synthetic_sample(index: int, split: str = "train", size: tuple[int, int] = (
                              camera=SimpleNamespace(K=K, f_px=f_px))
     return {"key": f"{index:09d}", "rgb": rgb, "depth": np.where(inside, tz, 0).astype(np.float32),
             "seg": inside.astype(np.uint8), "labels": labels}
+
+
+def samples_of(source: SampleSource, split: str, limit: int | None = None) -> Iterator[dict]:
+    """The decoded samples of ``split``, in the source's order (the first ``limit`` only when given)."""
+    records = (r for u in source.units(split) for r in source.records(u) if source.split_of(r) == split)
+    return (source.decode(r) for r in islice(records, limit))
 
 
 def split_tz_values(source: SampleSource, split: str) -> np.ndarray:

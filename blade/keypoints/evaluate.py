@@ -12,7 +12,6 @@ source can give (:data:`blade.keypoints.joints.SOURCE_JOINTS`) are scored.
 """
 from __future__ import annotations
 
-from itertools import islice
 from typing import Callable
 
 import numpy as np
@@ -20,7 +19,7 @@ from tqdm import tqdm
 
 from bedlamcc.skeleton import JOINT_NAMES
 from blade.data.crops import person_box
-from blade.data.sources import SampleSource
+from blade.data.sources import SampleSource, samples_of
 from blade.keypoints.data import FLIP_PERMUTATION
 from blade.keypoints.joints import SOURCE_JOINTS, twin_pairs
 from blade.metrics import band_masks
@@ -31,11 +30,6 @@ TWIN_PAIRS = twin_pairs(SOURCE_JOINTS)
 """(P, 2) positions in ``SOURCE_JOINTS`` of each left joint and its right twin."""
 SWAP_MIN_GAP = 0.1
 """Twins nearer each other than this (x the box side; a side view) are not scored for swaps."""
-
-
-def samples_of(source: SampleSource, split: str, limit: int | None):
-    records = (r for u in source.units(split) for r in source.records(u) if source.split_of(r) == split)
-    return (source.decode(r) for r in islice(records, limit))
 
 
 def source_errors(joints_from: Callable, samples: list[dict], desc: str) -> dict[str, np.ndarray]:

@@ -25,6 +25,12 @@ def dataset_body_model(data_dir: str | Path | Sequence[str | Path]):
     """The body model a dataset was rendered with (from ``manifest.json``'s config); of several
     folders, the one they all share (their pose samplers may differ; DatasetError if their body
     models do)."""
+    return make_body_model(shared_body_config(data_dir))
+
+
+def shared_body_config(data_dir: str | Path | Sequence[str | Path]) -> BodyConfig:
+    """The body config of the first folder, once every folder's body model is the same
+    (:func:`body_model_key`; DatasetError naming the folder otherwise)."""
     folders = dataset_folders(data_dir)
     configs = []
     for folder in folders:
@@ -36,7 +42,7 @@ def dataset_body_model(data_dir: str | Path | Sequence[str | Path]):
         if body_model_key(cfg) != body_model_key(configs[0]):
             raise DatasetError(f"{folder} was rendered with another body model than {folders[0]} "
                                f"({body_model_key(cfg)} vs {body_model_key(configs[0])}): give datasets of one body model")
-    return make_body_model(configs[0])
+    return configs[0]
 
 
 def body_model_key(cfg: BodyConfig) -> tuple:

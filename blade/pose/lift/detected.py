@@ -32,7 +32,7 @@ from bedlamcc.config.body import BodyConfig
 from bedlamcc.errors import ConfigError, DatasetError
 from bedlamcc.shards import file_sha256
 from blade.data.npz_cache import load_arrays, save_arrays
-from blade.data.sources import SampleSource, ShardSource
+from blade.data.sources import EntrySource, SampleSource, ShardSource, samples_of
 from blade.pose.lift.draws import POOL_BATCH, example_from_labels
 
 DETECTED_FORMAT = 1
@@ -92,13 +92,13 @@ def detected_fingerprint(keypoints: Path, source: ShardSource, split: str, verte
 def require_body_model(source: ShardSource, body: BodyConfig) -> None:
     """DatasetError (one line) unless every folder of ``source`` was rendered with the body
     model of ``body`` (the training's): the labels' pose and shape are that model's."""
-    from blade.pose.train import body_model_key
+    from blade.pose.train import body_model_key, shared_body_config
 
-    for manifest, folder in zip(source.manifests, source.data_dirs):
-        theirs = BodyConfig.model_validate(manifest.get("config", {}).get("body", {}))
-        if body_model_key(theirs) != body_model_key(body):
-            raise DatasetError(f"data.detected.data {folder}: rendered with body model {body_model_key(theirs)}, "
-                               f"the training's is {body_model_key(body)}; give renders of the same body model")
+    theirs = shared_body_config(source.data_dirs)
+    if body_model_key(theirs) != body_model_key(body):
+        raise DatasetError(f"data.detected.data {[str(f) for f in source.data_dirs]}: rendered with body model "
+                           f"{body_model_key(theirs)}, the training's is {body_model_key(body)}; give renders of "
+                           "the same body model")
 
 
 def build_detected_set(folders: Sequence[str | Path], split: str, keypoints: str | Path, body_model,
@@ -121,19 +121,15 @@ def build_detected_set(folders: Sequence[str | Path], split: str, keypoints: str
     keys, uvs, valids, records = [], [], [], {name: [] for name in RECORD_FIELDS}
     with tqdm(total=source.count(split), desc=f"detect 2D joints ({split})", unit="sample",
               dynamic_ncols=True) as bar:
-        for unit in source.units(split):
-            for raw in source.records(unit):
-                if source.split_of(raw) != split:
-                    continue
-                sample = source.decode(raw)
-                uv, valid = detector(sample)
-                record = example_from_labels(sample["labels"], body_model, vertex_index)
-                keys.append(sample["key"])
-                uvs.append(uv.astype(np.float32))
-                valids.append(valid)
-                for name in RECORD_FIELDS:
-                    records[name].append(np.asarray(record[name], np.float32 if name != "valid" else bool))
-                bar.update()
+        for sample in samples_of(source, split):
+            uv, valid = detector(sample)
+            record = example_from_labels(sample["labels"], body_model, vertex_index)
+            keys.append(sample["key"])
+            uvs.append(uv.astype(np.float32))
+            valids.append(valid)
+            for name in RECORD_FIELDS:
+                records[name].append(np.asarray(record[name], np.float32 if name != "valid" else bool))
+            bar.update()
     if not keys:
         raise ConfigError(f"data.detected.data {[str(f) for f in source.data_dirs]}: no {split!r} samples")
     found = DetectedSet(np.array(keys), np.stack(uvs), np.stack(valids),
@@ -143,24 +139,13 @@ def build_detected_set(folders: Sequence[str | Path], split: str, keypoints: str
     return found
 
 
-class DetectedSource:
+class DetectedSource(EntrySource):
     """A :class:`blade.data.sources.SampleSource` over a :class:`DetectedSet`: units of
     :data:`POOL_BATCH` entries of ``split``; ``decode`` gives ``{"key", "detected_entry", "labels"}``."""
 
     def __init__(self, detected: DetectedSet, split: str = "train"):
-        self.detected, self.split = detected, split
-
-    def units(self, split: str) -> list[range]:
-        if split != self.split:
-            return []
-        size = len(self.detected)
-        return [range(s, min(size, s + POOL_BATCH)) for s in range(0, size, POOL_BATCH)]
-
-    def records(self, unit: range) -> range:
-        return unit
-
-    def split_of(self, record: int) -> str:
-        return self.split
+        super().__init__(len(detected), split, POOL_BATCH)
+        self.detected = detected
 
     def tz_of(self, record: int) -> float:
         return float(self.detected.records["tz"][record])
@@ -168,9 +153,6 @@ class DetectedSource:
     def decode(self, record: int) -> dict:
         return {"key": str(self.detected.keys[record]), "detected_entry": int(record),
                 "labels": {"index": int(record), "split": self.split, "tz": self.tz_of(record)}}
-
-    def count(self, split: str) -> int:
-        return len(self.detected) if split == self.split else 0
 
 
 class MixedSource:

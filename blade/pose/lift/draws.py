@@ -31,6 +31,7 @@ from bedlamcc.sampling import rng_for
 from bedlamcc.spec import camera_draw_from, place_camera
 from bedlamcc.visibility import MIN_DEPTH_M
 from blade.data.npz_cache import load_arrays, save_arrays
+from blade.data.sources import EntrySource
 from blade.pose.targets import pose_targets, relative_to, rotations_in_camera
 
 POOL_BATCH = 64
@@ -150,25 +151,15 @@ def as_tensors(record: dict) -> dict[str, torch.Tensor]:
             for k, v in record.items()}
 
 
-class PoolSource:
+class PoolSource(EntrySource):
     """A :class:`blade.data.sources.SampleSource` over a pool: units of :data:`POOL_BATCH`
     entries, every one of ``split``; ``decode`` gives ``{"key", "pool_entry", "labels"}`` (the
     labels a mapping with ``index`` and ``split``; the stream adds ``tz`` once it has drawn
     the camera)."""
 
     def __init__(self, pool: BodyPool, split: str = "train"):
-        self.pool, self.split = pool, split
-
-    def units(self, split: str) -> list[range]:
-        if split != self.split:
-            return []
-        return [range(s, min(len(self.pool), s + POOL_BATCH)) for s in range(0, len(self.pool), POOL_BATCH)]
-
-    def records(self, unit: range) -> range:
-        return unit
-
-    def split_of(self, record: int) -> str:
-        return self.split
+        super().__init__(len(pool), split, POOL_BATCH)
+        self.pool = pool
 
     def tz_of(self, record: int) -> float:
         raise NotImplementedError("a drawn example's Tz is known once its camera is drawn")
@@ -176,6 +167,3 @@ class PoolSource:
     def decode(self, record: int) -> dict:
         return {"key": f"pool{record:07d}", "pool_entry": int(record),
                 "labels": {"index": int(record), "split": self.split}}
-
-    def count(self, split: str) -> int:
-        return len(self.pool) if split == self.split else 0

@@ -53,9 +53,8 @@ def train_on_draws(task: LiftTask, cfg, out_dir: str | Path) -> TrainSummary:
     run_dir = ensure_folder(out_dir, "--out")
     index = task.vertex_index if task.vertex_index is not None else np.arange(len(task.body_model.vertex_part))
     detected = detected_source(task, cfg, run_dir, index) if cfg.data.detected is not None else None
-    cache = Path(cfg.data.pool_file) if cfg.data.pool_file else run_dir / POOL_FILE
     task.pool = build_pool(task.dataset, task.body_model, cfg.data.pool_size, cfg.data.pool_seed, index,
-                           cache=ensure_folder(cache.parent, "data.pool_file's folder") / cache.name)
+                           cache=kept_file(cfg.data.pool_file, run_dir / POOL_FILE, "data.pool_file"))
     source = PoolSource(task.pool, cfg.data.train_split)
     if detected is not None:
         source = MixedSource([(source, 1), (detected, cfg.data.detected.repeat)])
@@ -66,8 +65,14 @@ def detected_source(task: LiftTask, cfg, run_dir: Path, index: np.ndarray) -> De
     """The detected renders of ``cfg.data.detected`` (built or read from ``data.detected.file``,
     else the run folder's :data:`DETECTED_FILE`), bound to ``task``, as a source of its train split."""
     detected = cfg.data.detected
-    cache = Path(detected.file) if detected.file else run_dir / DETECTED_FILE
-    cache = ensure_folder(cache.parent, "data.detected.file's folder") / cache.name
     task.detected = build_detected_set(detected.data, detected.split, detected.keypoints, task.body_model, index,
-                                       task.dataset.body, cache)
+                                       task.dataset.body,
+                                       kept_file(detected.file, run_dir / DETECTED_FILE, "data.detected.file"))
     return DetectedSource(task.detected, cfg.data.train_split)
+
+
+def kept_file(given: str | None, default: Path, key: str) -> Path:
+    """Where a run keeps a built file: config ``key``'s path ``given``, else ``default`` in the
+    run folder; its folder is created (a one-line error naming ``key`` where it cannot be)."""
+    path = Path(given) if given else default
+    return ensure_folder(path.parent, f"{key}'s folder") / path.name
