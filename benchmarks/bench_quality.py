@@ -584,7 +584,8 @@ def measure_costs(results: dict) -> dict:
 
 
 def print_costs(results: dict) -> None:
-    print("\nfixed cost per sample at the paper preset's setting (goal: <= 5 % of wall time at 256² and above)")
+    print("\nfixed cost per sample at the paper preset's setting, every step in turn (where it goes; "
+          "the shard loop with its helper thread, the goal's measure: python -m benchmarks.bench_fixed_cost)")
     for c in results["fixed_costs"]:
         print(f"  {c['resolution']}²: wall {c['wall_s']:.2f} s; outside Cycles {c['outside_cycles_s']:.3f} s "
               f"({100 * c['outside_share']:.1f} %); with Cycles' fixed part {c['cycles_fixed_s']:.2f} s "

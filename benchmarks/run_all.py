@@ -5,7 +5,7 @@ import importlib
 
 BENCHMARKS = (("bench_cli", []), ("bench_dry_run", []), ("bench_bodies", []), ("bench_body_layer", []), ("bench_pose", []),
               ("bench_camera", []), ("bench_evaluate", ["--quick"]), ("bench_tz", []), ("bench_render", []), ("bench_quality", ["--quick"]),
-              ("bench_render_updates", []),
+              ("bench_render_updates", []), ("bench_fixed_cost", []),
               ("bench_soak", ["--quick"]))
 """(module, its arguments): the soak and the render-quality sweep run their quick modes here; the
 full ones are ``python -m benchmarks.bench_soak`` (1,000 samples, ~10 min on 2 cores) and

@@ -1,4 +1,5 @@
 """The renderer end to end: conventions, determinism, resume after SIGKILL (needs bpy)."""
+import json
 import os
 import shutil
 import signal
@@ -67,6 +68,27 @@ def test_regeneration_is_byte_identical(tiny_dataset, tmp_path):
     generate(load_config("quickstart", TINY), again, workers=2, show_progress=False)
     first, second = load_manifest(tiny_dataset), load_manifest(again)
     assert [s["sha256"] for s in first["shards"]] == [s["sha256"] for s in second["shards"]]
+
+
+ONE_STEP_AFTER_ANOTHER = """
+import json, sys
+from bedlamcc.config.dataset import config_record, load_config
+from bedlamcc.render.shard_job import render_shard
+from bedlamcc.shards import plan_shards
+cfg = load_config("quickstart", json.loads(sys.argv[1]))
+plan = plan_shards(cfg.num_samples, cfg.shard_size)[0]
+print(render_shard(config_record(cfg), sys.argv[2], plan, overlap=False)["sha256"])
+"""
+
+
+def test_overlapped_steps_write_the_bytes_of_one_step_after_another(tiny_dataset, tmp_path):
+    """``generate`` places the next sample and reads back, labels and encodes the last on a
+    helper thread while Cycles renders; rendering every step in turn on one thread gives the
+    same shard (run in a subprocess: bpy stays out of the test process)."""
+    (tmp_path / "shards").mkdir()
+    result = subprocess.run([sys.executable, "-c", ONE_STEP_AFTER_ANOTHER, json.dumps(TINY), str(tmp_path)],
+                            capture_output=True, text=True, check=True)
+    assert result.stdout.split()[-1] == load_manifest(tiny_dataset)["shards"][0]["sha256"]
 
 
 def test_sigkill_then_rerun_gives_every_sample_once(tmp_path):

@@ -6,6 +6,7 @@ process after ``render.restart_every`` samples so memory cannot creep.
 from __future__ import annotations
 
 import time
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,7 @@ from bedlamcc.bodies.mesh import camera_clearance
 from bedlamcc.config.dataset import ConfigError, DatasetConfig, config_sha256
 from bedlamcc.errors import BedlamError
 from bedlamcc.quiet import silenced
-from bedlamcc.render.worker import BlenderRenderer
+from bedlamcc.render.worker import BlenderRenderer, RenderedFile, read_rendered
 from bedlamcc.shards import ShardPlan, ShardWriter, encode_sample
 from bedlamcc.spec import make_spec, place_camera
 
@@ -70,14 +71,26 @@ def place_sample(cfg: DatasetConfig, spec, state: dict):
 
 
 def render_sample(cfg: DatasetConfig, spec, state: dict) -> tuple[str, dict, str, float]:
-    """Key, encoded files, split and Cycles seconds of the sample of ``spec``."""
-    renderer = state["renderer"]
+    """Key, encoded files, split and Cycles seconds of the sample of ``spec``, step by step."""
     mesh, pose = place_sample(cfg, spec, state)
+    return finish_sample(cfg, spec, state, mesh, pose, render_placed(spec, state, mesh, pose))
+
+
+def render_placed(spec, state: dict, mesh, pose, name: str = "render") -> RenderedFile:
+    """Cycles' render of a placed sample into the EXR ``name`` (bpy: the main thread only)."""
     with quiet_stdout():
-        images, seconds = renderer.render(mesh.vertices, pose.labels, spec.lighting,
-                                          spec.appearance, spec.render_seed)
-    labels = make_labels(cfg, spec, mesh, pose, images.seg, images.depth, renderer.device)
-    return spec.key, encode_sample(images.rgb, images.depth, images.seg, labels), spec.split, seconds
+        return state["renderer"].render_file(mesh.vertices, pose.labels, spec.lighting,
+                                             spec.appearance, spec.render_seed, name)
+
+
+def finish_sample(cfg: DatasetConfig, spec, state: dict, mesh, pose,
+                  rendered: RenderedFile) -> tuple[str, dict, str, float]:
+    """Key, encoded files, split and Cycles seconds of a rendered sample: its images read back,
+    its labels and their encoding (numpy, PIL and OpenEXR: no bpy, so any thread)."""
+    images = read_rendered(rendered)
+    labels = make_labels(cfg, spec, mesh, pose, images.seg, images.depth, state["renderer"].device)
+    files = encode_sample(images.rgb, images.depth, images.seg, labels)
+    return spec.key, files, spec.split, rendered.seconds
 
 
 def render_order(cfg: DatasetConfig, specs: dict) -> list[int]:
@@ -99,29 +112,70 @@ def _named(plan: ShardPlan, index: int, step, *args):
         raise RuntimeError(f"{plan.name}, sample {index}: {error}") from error
 
 
-def render_shard(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None) -> dict:
-    """Render one shard (in :func:`render_order`) and write it atomically, in key order;
+def render_in_turn(cfg: DatasetConfig, plan: ShardPlan, specs: dict, state: dict,
+                   helper: Executor, progress=None) -> dict:
+    """Render the shard's samples in :func:`render_order` on this thread while ``helper`` (one
+    thread) places the next sample and reads back, labels and encodes the last one: Cycles
+    releases the GIL while it renders, and its single-threaded parts (scene sync, BVH build,
+    the EXR write) leave cores free. Every step is a pure function of its sample, so the bytes
+    are those of rendering one sample after another (``helper`` may run tasks inline); torch
+    (the posing) runs on ``helper`` alone, since its thread count is process-wide
+    (``bedlamcc.threads``). Returns ``{index: (key, files, split, Cycles seconds)}``."""
+    order = render_order(cfg, specs)
+    if not order:
+        return {}
+
+    def place(index: int) -> Future:
+        return helper.submit(_named, plan, index, place_sample, cfg, specs[index], state)
+
+    finished, placed = {}, place(order[0])
+    for position, index in enumerate(order):
+        mesh, pose = placed.result()
+        if position + 1 < len(order):
+            placed = place(order[position + 1])
+        rendered = _named(plan, index, render_placed, specs[index], state, mesh, pose, f"sample-{index}")
+        finished[index] = helper.submit(_named, plan, index, finish_sample, cfg, specs[index], state,
+                                        mesh, pose, rendered)
+        if progress is not None:
+            progress.put(1)
+    return {index: future.result() for index, future in finished.items()}
+
+
+class InlineExecutor(Executor):
+    """An executor that runs each task when it is submitted, on the calling thread."""
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as error:
+            future.set_exception(error)
+        return future
+
+
+def render_shard(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None,
+                 overlap: bool = True) -> dict:
+    """Render one shard (:func:`render_in_turn`; ``overlap=False`` runs every step on this
+    thread, the baseline of ``benchmarks.bench_quality``) and write it atomically, in key order;
     returns its completion record plus timings. The encoded samples of the shard are held in
     memory until it is written (about 1.5 MB a sample at 512², so ``shard_size`` bounds it)."""
     cfg = DatasetConfig.model_validate(cfg_data)
     state = process_state(cfg)
     start = time.perf_counter()
     writer = ShardWriter(Path(out_dir) / "shards" / f"{plan.name}.tar", config_sha256=state["key"])
-    render_seconds, rendered, specs = 0.0, {}, {}
     try:
-        for index in range(plan.first, plan.first + plan.count):
-            specs[index] = _named(plan, index, sample_spec, cfg, index, state)
-        for index in render_order(cfg, specs):
-            rendered[index] = _named(plan, index, render_sample, cfg, specs[index], state)
-            render_seconds += rendered[index][3]
-            if progress is not None:
-                progress.put(1)
+        specs = {index: _named(plan, index, sample_spec, cfg, index, state)
+                 for index in range(plan.first, plan.first + plan.count)}
+        with (ThreadPoolExecutor(1, thread_name_prefix="bedlamcc-helper") if overlap
+              else InlineExecutor()) as helper:
+            rendered = render_in_turn(cfg, plan, specs, state, helper, progress)
         for index in sorted(rendered):
-            key, files, split, _ = rendered.pop(index)
+            key, files, split, _ = rendered[index]
             writer.write(key, files, split)
     except BaseException:
         writer.abort()
         raise
     record = writer.close(plan.first)
-    record["timing"] = {"wall_s": time.perf_counter() - start, "render_s": render_seconds}
+    record["timing"] = {"wall_s": time.perf_counter() - start,
+                        "render_s": sum(r[3] for r in rendered.values())}
     return record

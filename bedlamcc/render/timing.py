@@ -2,8 +2,10 @@
 quick measurement of ``bedlamcc generate --dry-run`` (``bedlamcc.estimate.quick_rate``
 extrapolates it to the config's own size).
 
-A sample is timed as :func:`bedlamcc.render.shard_job.render_shard` spends it: its spec (body,
-pose, camera, lighting draws), placing, the Cycles render, labels and encoding. One scene serves
+A sample is timed with every step a shard spends on it, one after another
+(:func:`bedlamcc.render.shard_job.render_sample`): its spec (body, pose, camera, lighting draws),
+placing, the Cycles render, labels and encoding; ``generate`` places the next sample and
+finishes the last while Cycles renders (``render_in_turn``), so it can be that much faster. One scene serves
 every size (only its resolution changes; a new scene's first sync would bias the larger size);
 the config's first sample renders once untimed (Cycles' kernels and first sync: what a worker
 pays once), then every size renders samples 1..N timed, whose means are kept: samples differ by 2x in cost (a person filling the frame costs

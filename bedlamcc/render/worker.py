@@ -19,6 +19,7 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import bpy
@@ -143,6 +144,15 @@ class BlenderRenderer:
     def render(self, vertices: np.ndarray, camera: CameraLabels, lighting: dict,
                appearance: dict, seed: int) -> tuple[RenderedImages, float]:
         """Render one sample. Returns the images and Cycles' own render time (s)."""
+        rendered = self.render_file(vertices, camera, lighting, appearance, seed)
+        return read_rendered(rendered), rendered.seconds
+
+    def render_file(self, vertices: np.ndarray, camera: CameraLabels, lighting: dict,
+                    appearance: dict, seed: int, name: str = "render") -> "RenderedFile":
+        """Render one sample into Cycles' EXR ``name``.exr in this renderer's temporary folder
+        (a name per sample lets another thread read one file while Cycles writes the next);
+        :func:`read_rendered` turns it into the sample's images. Cycles releases the GIL while
+        it renders."""
         self.set_frame(lighting)
         self.set_body(vertices)
         self.set_camera(camera)
@@ -151,17 +161,12 @@ class BlenderRenderer:
         scene = self.handles.scene
         scene.cycles.seed = seed
         plan = self.distortion_overscan(camera)
-        path = Path(self._tmp.name) / f"render-{os.getpid()}.exr"
+        path = Path(self._tmp.name) / f"{name}-{os.getpid()}.exr"
         scene.render.filepath = str(path)
         start = time.perf_counter()
         bpy.ops.render.render(write_still=True)
         seconds = time.perf_counter() - start
-        channels = read_exr_channels(path)
-        if plan is not None:
-            channels = resample(channels, plan)
-        images = images_from_channels(channels, self.exposure(lighting["hdri_strength"]))
-        path.unlink()
-        return images, seconds
+        return RenderedFile(path, plan, self.exposure(lighting["hdri_strength"]), seconds)
 
     def distortion_overscan(self, camera: CameraLabels) -> Overscan | None:
         """For a Brown-Conrady sample: size the pinhole render (bedlamcc.render.distortion) and
@@ -179,6 +184,27 @@ class BlenderRenderer:
 
     def close(self) -> None:
         self._tmp.cleanup()
+
+
+@dataclass(frozen=True)
+class RenderedFile:
+    """Cycles' EXR of one sample, what turns it into the sample's images, and Cycles' seconds."""
+
+    path: Path
+    overscan: Overscan | None  # the Brown-Conrady resampling plan, None for other lenses
+    exposure: float  # the linear RGB's factor (BlenderRenderer.exposure)
+    seconds: float
+
+
+def read_rendered(rendered: RenderedFile) -> RenderedImages:
+    """The sample's images from its EXR, which is then deleted (numpy and OpenEXR only: safe to
+    call from another thread while Cycles renders)."""
+    channels = read_exr_channels(rendered.path)
+    if rendered.overscan is not None:
+        channels = resample(channels, rendered.overscan)
+    images = images_from_channels(channels, rendered.exposure)
+    rendered.path.unlink()
+    return images
 
 
 def set_fisheye(data: bpy.types.Camera, lens: Lens) -> None:
