@@ -91,6 +91,47 @@ def test_overlapped_steps_write_the_bytes_of_one_step_after_another(tiny_dataset
     assert result.stdout.split()[-1] == load_manifest(tiny_dataset)["shards"][0]["sha256"]
 
 
+A_STEP_FAILS = """
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from bedlamcc.render import shard_job
+from bedlamcc.shards import ShardPlan
+step, bad, rendered = sys.argv[1], int(sys.argv[2]), []
+
+def place(cfg, spec, state):
+    if step == "place" and spec == bad:
+        raise RuntimeError("no camera clears the body")
+    return "mesh", "pose"
+
+def finish(cfg, spec, state, mesh, pose, file):
+    if step == "finish" and spec == bad:
+        raise ValueError("cannot encode")
+    return str(spec), {}, "train", 0.0
+
+shard_job.place_sample, shard_job.finish_sample = place, finish
+shard_job.render_placed = lambda spec, *args: rendered.append(spec)
+shard_job.render_order = lambda cfg, specs: sorted(specs)
+try:
+    with ThreadPoolExecutor(1) as helper:
+        shard_job.render_in_turn(None, ShardPlan(0, 0, 6), {i: i for i in range(6)}, None, helper)
+except Exception as error:
+    print(f"{type(error).__name__}: {error} | rendered {len(rendered)}")
+"""
+
+
+@pytest.mark.parametrize("step, expected", [
+    ("place", "RuntimeError: shard-000000, sample 2: no camera clears the body | rendered 2"),
+    ("finish", "RuntimeError: shard-000000, sample 2: cannot encode | rendered 4")])
+def test_a_failing_step_on_the_helper_names_its_sample_and_stops_the_shard(step, expected):
+    """An error of the helper thread (placing the next sample, finishing the last) reaches the
+    shard named by its sample, as the step's own error would, one sample after it happened
+    rather than at the shard's end (Cycles and the steps are stand-ins here; a subprocess keeps
+    bpy out of the test process)."""
+    result = subprocess.run([sys.executable, "-c", A_STEP_FAILS, step, "2"], capture_output=True, text=True,
+                            check=True)
+    assert result.stdout.strip().splitlines()[-1] == expected
+
+
 def test_sigkill_then_rerun_gives_every_sample_once(tmp_path):
     out = tmp_path / "killed"
     command = [sys.executable, "-m", "bedlamcc.cli", "generate", "--config", "quickstart", "--out",

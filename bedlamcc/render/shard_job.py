@@ -1,4 +1,4 @@
-"""What one render process does: render whole shards, sample by sample (imports bpy).
+"""What one render process does: render whole shards, sample by sample, with a helper thread (imports bpy).
 
 The process keeps its body model and Blender scene between shards; the pool replaces the
 process after ``render.restart_every`` samples so memory cannot creep.
@@ -134,6 +134,8 @@ def render_in_turn(cfg: DatasetConfig, plan: ShardPlan, specs: dict, state: dict
         if position + 1 < len(order):
             placed = place(order[position + 1])
         rendered = _named(plan, index, render_placed, specs[index], state, mesh, pose, f"sample-{index}")
+        if position:  # the last sample's error now, not at the shard's end (it is done by now)
+            finished[order[position - 1]].result()
         finished[index] = helper.submit(_named, plan, index, finish_sample, cfg, specs[index], state,
                                         mesh, pose, rendered)
         if progress is not None:
@@ -156,7 +158,7 @@ class InlineExecutor(Executor):
 def render_shard(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None,
                  overlap: bool = True) -> dict:
     """Render one shard (:func:`render_in_turn`; ``overlap=False`` runs every step on this
-    thread, the baseline of ``benchmarks.bench_quality``) and write it atomically, in key order;
+    thread, the baseline that tests compare bytes with) and write it atomically, in key order;
     returns its completion record plus timings. The encoded samples of the shard are held in
     memory until it is written (about 1.5 MB a sample at 512², so ``shard_size`` bounds it)."""
     cfg = DatasetConfig.model_validate(cfg_data)
