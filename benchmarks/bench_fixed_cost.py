@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from concurrent.futures import ThreadPoolExecutor
 
 from benchmarks.bench_quality import (
     DEFAULT_WORLD_MAP,
@@ -40,13 +39,13 @@ def loop_seconds(renderer: SampleRenderer, indices: list[int], render: dict, ove
                  untimed: int) -> float:
     """Wall seconds per sample of the shard loop over ``indices`` at the render setting
     ``render``, after an untimed render of sample ``untimed`` (which sets it)."""
-    from bedlamcc.render.shard_job import InlineExecutor, render_in_turn, sample_spec
+    from bedlamcc.render.shard_job import helper_executor, render_in_turn, sample_spec
     from bedlamcc.shards import ShardPlan
 
     renderer.render(untimed, render)
     start = time.perf_counter()
     specs = {index: sample_spec(renderer.cfg, index, renderer.state) for index in indices}
-    with ThreadPoolExecutor(1) if overlap else InlineExecutor() as helper:
+    with helper_executor(overlap) as helper:
         render_in_turn(renderer.cfg, ShardPlan(0, indices[0], len(indices)), specs, renderer.state, helper)
     return (time.perf_counter() - start) / len(indices)
 

@@ -155,6 +155,12 @@ class InlineExecutor(Executor):
         return future
 
 
+def helper_executor(overlap: bool) -> Executor:
+    """The helper of :func:`render_in_turn`: one thread, or (``overlap=False``) every step in
+    turn on the calling thread."""
+    return ThreadPoolExecutor(1, thread_name_prefix="bedlamcc-helper") if overlap else InlineExecutor()
+
+
 def render_shard(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None,
                  overlap: bool = True) -> dict:
     """Render one shard (:func:`render_in_turn`; ``overlap=False`` runs every step on this
@@ -168,8 +174,7 @@ def render_shard(cfg_data: dict, out_dir: str, plan: ShardPlan, progress=None,
     try:
         specs = {index: _named(plan, index, sample_spec, cfg, index, state)
                  for index in range(plan.first, plan.first + plan.count)}
-        with (ThreadPoolExecutor(1, thread_name_prefix="bedlamcc-helper") if overlap
-              else InlineExecutor()) as helper:
+        with helper_executor(overlap) as helper:
             rendered = render_in_turn(cfg, plan, specs, state, helper, progress)
         for index in sorted(rendered):
             key, files, split, _ = rendered[index]
